@@ -32,9 +32,14 @@ set(SKINWBC_WARNINGS -Wall -Wextra -Wpedantic -Wshadow=local -Wnon-virtual-dtor)
 # from the build tree (overridable with SKINWBC_DDS_PROFILE at run time).
 set(SKINWBC_SOURCE_DEPLOY_DIR "${CMAKE_CURRENT_SOURCE_DIR}/deploy")
 
+# All executables in one folder: the launcher finds components next to itself.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
 add_subdirectory(idl)
 add_subdirectory(components)
-add_subdirectory(sim)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
+  add_subdirectory(sim)
+endif()
 
 if(SKINWBC_BUILD_TESTS)
   enable_testing()

@@ -1,0 +1,46 @@
+# One shared runtime library for every process; algorithms as plain
+# libraries with no DDS in them; each executable a thin node over both.
+
+function(skinwbc_target_defaults target)
+  target_compile_options(${target} PRIVATE ${SKINWBC_WARNINGS})
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
+endfunction()
+
+# -- runtime ------------------------------------------------------------------
+add_library(skinwbc_runtime STATIC
+  runtime/dds.cc
+  runtime/node.cc
+  runtime/params.cc
+  runtime/stats.cc)
+skinwbc_target_defaults(skinwbc_runtime)
+target_compile_definitions(skinwbc_runtime PRIVATE
+  SKINWBC_SOURCE_DEPLOY_DIR="${SKINWBC_SOURCE_DEPLOY_DIR}")
+target_link_libraries(skinwbc_runtime PUBLIC skinwbc_msgs fastrtps fastcdr tinyxml2::tinyxml2
+  CLI11::CLI11 Threads::Threads)
+
+# -- launcher -----------------------------------------------------------------
+add_library(skinwbc_launcher STATIC
+  launcher/process_group.cc
+  launcher/graph_runner.cc)
+skinwbc_target_defaults(skinwbc_launcher)
+target_link_libraries(skinwbc_launcher PUBLIC skinwbc_runtime)
+
+add_executable(skinwbc_launch launcher/launch_main.cc)
+skinwbc_target_defaults(skinwbc_launch)
+target_link_libraries(skinwbc_launch PRIVATE skinwbc_launcher)
+
+# -- algorithms (no DDS) ------------------------------------------------------
+add_library(skinwbc_control STATIC control/joint_pd.cc)
+skinwbc_target_defaults(skinwbc_control)
+
+add_library(skinwbc_trajectory STATIC trajectory/periodic_trajectory.cc)
+skinwbc_target_defaults(skinwbc_trajectory)
+
+# -- component executables ----------------------------------------------------
+add_executable(skinwbc_trajectory_source trajectory/trajectory_source_main.cc)
+skinwbc_target_defaults(skinwbc_trajectory_source)
+target_link_libraries(skinwbc_trajectory_source PRIVATE skinwbc_runtime skinwbc_trajectory)
+
+add_executable(skinwbc_wbo wbo/wbo_main.cc)
+skinwbc_target_defaults(skinwbc_wbo)
+target_link_libraries(skinwbc_wbo PRIVATE skinwbc_runtime skinwbc_control)

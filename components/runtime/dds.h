@@ -1,0 +1,205 @@
+#pragma once
+/// @file
+/// The DDS layer every skinwbc process shares: one participant made from the
+/// shipped XML profile, typed readers and writers whose QoS come from named
+/// profiles in that file, and waiting for matches instead of sleeping.
+///
+/// Reads and writes copy into caller-owned samples and never allocate, so
+/// they are fit for the control loop.
+
+#include <fastdds/dds/core/condition/GuardCondition.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "components/runtime/types.h"
+
+namespace skinwbc::runtime {
+
+namespace dds = eprosima::fastdds::dds;
+
+class DdsError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The shipped profile: $SKINWBC_DDS_PROFILE if set, else the one in the
+/// source tree's deploy/ folder this build was configured from.
+std::string default_profile_path();
+
+class Participant {
+ public:
+  /// Loads `profile_path` (once per process) and creates a participant on
+  /// `domain` from its "skinwbc_participant" profile, named `name`.
+  Participant(const std::string& name, int domain, const std::string& profile_path);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  const std::string& name() const { return name_; }
+  int domain() const { return domain_; }
+  dds::DomainParticipant* get() { return participant_; }
+  dds::Publisher* publisher() { return publisher_; }
+  dds::Subscriber* subscriber() { return subscriber_; }
+
+  /// The topic `topic_name` of type T, created on first use.
+  template <typename T>
+  dds::Topic* topic(const std::string& topic_name) {
+    auto it = topics_.find(topic_name);
+    if (it != topics_.end()) return it->second;
+    dds::TypeSupport ts(new typename MsgTraits<T>::PubSubType());
+    if (participant_->find_type(ts.get_type_name()).empty()) {
+      if (ts.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+        throw DdsError("cannot register type " + ts.get_type_name());
+      }
+    }
+    dds::Topic* t = participant_->create_topic(topic_name, ts.get_type_name(),
+                                               participant_->get_default_topic_qos());
+    if (t == nullptr) throw DdsError("cannot create topic '" + topic_name + "'");
+    topics_.emplace(topic_name, t);
+    return t;
+  }
+
+ private:
+  std::string name_;
+  int domain_;
+  dds::DomainParticipant* participant_ = nullptr;
+  dds::Publisher* publisher_ = nullptr;
+  dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, dds::Topic*> topics_;
+};
+
+using Clock = std::chrono::steady_clock;
+
+/// Poll `matched()` until it reaches `count` or `timeout` passes; returns
+/// whether it did. Uses the entity's status condition, not sleeps.
+bool wait_for_matches(dds::Entity* entity, const std::function<int()>& matched, int count,
+                      std::chrono::milliseconds timeout,
+                      const std::function<bool()>& keep_waiting);
+
+template <typename T>
+class Writer {
+ public:
+  Writer(Participant& p, const std::string& topic_name, const char* qos_profile)
+      : topic_name_(topic_name) {
+    writer_ = p.publisher()->create_datawriter_with_profile(p.topic<T>(topic_name), qos_profile);
+    if (writer_ == nullptr) {
+      throw DdsError("cannot create writer on '" + topic_name + "' with profile '" +
+                     qos_profile + "' (is it in the DDS profile file?)");
+    }
+  }
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  const std::string& topic_name() const { return topic_name_; }
+  bool write(const T& sample) { return writer_->write(const_cast<T*>(&sample)); }
+  int matched() const {
+    dds::PublicationMatchedStatus st;
+    writer_->get_publication_matched_status(st);
+    return st.current_count;
+  }
+  /// Block until `count` readers matched; false on timeout or when
+  /// `keep_waiting` says stop.
+  bool wait_matched(int count, std::chrono::milliseconds timeout,
+                    const std::function<bool()>& keep_waiting = [] { return true; }) {
+    return wait_for_matches(writer_, [this] { return matched(); }, count, timeout,
+                            keep_waiting);
+  }
+  /// Wait until every reader acknowledged what was written (reliable only).
+  bool flush(std::chrono::milliseconds timeout) {
+    return writer_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(
+               static_cast<double>(timeout.count()) / 1000.0)) == ReturnCode_t::RETCODE_OK;
+  }
+  dds::DataWriter* get() { return writer_; }
+
+ private:
+  std::string topic_name_;
+  dds::DataWriter* writer_ = nullptr;
+};
+
+template <typename T>
+class Reader {
+ public:
+  Reader(Participant& p, const std::string& topic_name, const char* qos_profile)
+      : topic_name_(topic_name) {
+    reader_ = p.subscriber()->create_datareader_with_profile(p.topic<T>(topic_name), qos_profile);
+    if (reader_ == nullptr) {
+      throw DdsError("cannot create reader on '" + topic_name + "' with profile '" +
+                     qos_profile + "' (is it in the DDS profile file?)");
+    }
+    reader_->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
+  }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+
+  const std::string& topic_name() const { return topic_name_; }
+
+  /// Take the oldest unread sample into `out`; false when none is waiting.
+  bool take(T& out) {
+    dds::SampleInfo info;
+    while (reader_->take_next_sample(&out, &info) == ReturnCode_t::RETCODE_OK) {
+      if (info.valid_data) return true;
+    }
+    return false;
+  }
+  /// Take everything waiting and keep only the newest in `out`; returns how
+  /// many valid samples were taken (0: `out` untouched).
+  int take_latest(T& out) {
+    int n = 0;
+    while (take(scratch_)) {
+      out = scratch_;
+      ++n;
+    }
+    return n;
+  }
+  int matched() const {
+    dds::SubscriptionMatchedStatus st;
+    reader_->get_subscription_matched_status(st);
+    return st.current_count;
+  }
+  bool wait_matched(int count, std::chrono::milliseconds timeout,
+                    const std::function<bool()>& keep_waiting = [] { return true; }) {
+    return wait_for_matches(reader_, [this] { return matched(); }, count, timeout,
+                            keep_waiting);
+  }
+  dds::Condition& data_condition() { return reader_->get_statuscondition(); }
+  dds::DataReader* get() { return reader_; }
+
+ private:
+  std::string topic_name_;
+  dds::DataReader* reader_ = nullptr;
+  T scratch_{};
+};
+
+/// A wait set over reader data conditions plus a guard that the node's
+/// signal thread triggers, so a loop blocked on input wakes up at shutdown.
+class InputWait {
+ public:
+  explicit InputWait(dds::GuardCondition& shutdown);
+  template <typename T>
+  void attach(Reader<T>& r) {
+    ws_.attach_condition(r.data_condition());
+  }
+  /// Block until data arrives on any attached reader, shutdown is requested
+  /// or `timeout` passes. Returns false on timeout.
+  bool wait(std::chrono::microseconds timeout);
+
+ private:
+  dds::WaitSet ws_;
+  dds::ConditionSeq active_;
+};
+
+}  // namespace skinwbc::runtime

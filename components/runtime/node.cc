@@ -1,0 +1,197 @@
+#include "components/runtime/node.h"
+
+#include <CLI/CLI.hpp>
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <thread>
+
+#include "components/runtime/clock.h"
+
+namespace skinwbc::runtime {
+
+const char* to_string(LifecycleState s) {
+  switch (s) {
+    case LifecycleState::kConfiguring: return "configuring";
+    case LifecycleState::kActive: return "active";
+    case LifecycleState::kFinished: return "finished";
+    case LifecycleState::kShutdown: return "shutdown";
+    case LifecycleState::kError: return "error";
+  }
+  return "unknown";
+}
+
+Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondition& guard)
+    : stop_(stop), guard_(guard), graph_(load_graph(options.graph_path)), name_(options.name) {
+  params_ = std::make_unique<ParamSet>(graph_.file, graph_.component(name_));
+  status_period_s_ = params_->get_double("status_period", 0.1, 0.001, 10.0);
+  match_timeout_s_ = params_->get_double("match_timeout", 30.0, 0.1, 3600.0);
+  const int domain = options.domain >= 0 ? options.domain : graph_.domain;
+  participant_ = std::make_unique<Participant>(
+      name_, domain, options.profile_path.empty() ? default_profile_path() : options.profile_path);
+  status_writer_ = writer<msg::ComponentStatus>("status", qos::kStatus);
+  const auto n = std::min(name_.size(), status_.name().size() - 1);
+  std::memcpy(status_.name().data(), name_.data(), n);
+  status_.pid(static_cast<int32_t>(getpid()));
+  publish_status();
+}
+
+Node::~Node() = default;
+
+void Node::request_stop() {
+  stop_.store(true);
+  guard_.set_trigger_value(true);
+}
+
+bool Node::wait_for_peers() {
+  const auto deadline =
+      monotonic_ns() + static_cast<std::int64_t>(match_timeout_s_ * 1e9);
+  dds::WaitSet ws;
+  ws.attach_condition(guard_);
+  for (;;) {
+    std::string missing;
+    for (const auto& r : requirements_) {
+      const int m = r.matched();
+      if (m < r.count) {
+        missing += (missing.empty() ? "" : ", ") + r.what + " (matched " + std::to_string(m) +
+                   " of " + std::to_string(r.count) + ")";
+      }
+    }
+    if (missing.empty()) return true;
+    if (!ok()) return false;
+    if (monotonic_ns() > deadline) {
+      throw DdsError("component '" + name_ + "': peers missing after " +
+                     std::to_string(match_timeout_s_) + " s: " + missing);
+    }
+    tick();
+    // Discovery has no condition spanning several entities; re-check every
+    // 2 ms (or at once on shutdown).
+    dds::ConditionSeq active;
+    ws.wait(active, eprosima::fastrtps::Duration_t(0, 2'000'000));
+  }
+}
+
+void Node::set_state(LifecycleState s) {
+  state_ = s;
+  publish_status();
+}
+
+void Node::cycle_done(std::uint64_t cycle, double sim_time, std::int64_t compute_ns,
+                      std::int64_t latency_ns) {
+  cycle_ = cycle;
+  sim_time_ = sim_time;
+  ++cycles_;
+  compute_.record_ns(compute_ns);
+  if (latency_ns >= 0) latency_.record_ns(latency_ns);
+  tick();
+}
+
+void Node::tick() {
+  if (monotonic_ns() >= next_status_ns_) publish_status();
+}
+
+void Node::publish_status() {
+  const std::int64_t now = monotonic_ns();
+  next_status_ns_ = now + static_cast<std::int64_t>(status_period_s_ * 1e9);
+  status_.cycle(cycle_);
+  status_.sim_time(sim_time_);
+  status_.stamp_ns(now);
+  status_.cycles(cycles_);
+  status_.missed_cycles(missed_);
+  status_.rejected_inputs(rejected_);
+  status_.late_inputs(late_);
+  status_.compute_us_mean(compute_.mean_us());
+  status_.compute_us_p99(compute_.percentile_us(0.99));
+  status_.compute_us_max(compute_.max_us());
+  status_.latency_us_p50(latency_.percentile_us(0.50));
+  status_.latency_us_p99(latency_.percentile_us(0.99));
+  status_.latency_us_max(latency_.max_us());
+  status_.state(static_cast<uint32_t>(state_));
+  status_.flags(flags_);
+  status_writer_->write(status_);
+}
+
+namespace {
+
+// Signals are blocked in every thread (DDS threads inherit the mask) and
+// taken synchronously by one thread, which may then safely trigger the
+// guard condition that wakes the component's loop.
+class SignalThread {
+ public:
+  SignalThread(std::atomic<bool>& stop, dds::GuardCondition& guard) {
+    sigemptyset(&set_);
+    sigaddset(&set_, SIGINT);
+    sigaddset(&set_, SIGTERM);
+    sigaddset(&set_, SIGUSR1);  // internal: "the body returned, stop waiting"
+    pthread_sigmask(SIG_BLOCK, &set_, nullptr);
+    thread_ = std::thread([this, &stop, &guard] {
+      for (;;) {
+        int sig = 0;
+        if (sigwait(&set_, &sig) != 0) continue;
+        if (sig == SIGUSR1 && done_.load()) return;
+        if (sig == SIGINT || sig == SIGTERM) {
+          stop.store(true);
+          guard.set_trigger_value(true);
+        }
+      }
+    });
+  }
+  ~SignalThread() {
+    done_.store(true);
+    pthread_kill(thread_.native_handle(), SIGUSR1);
+    thread_.join();
+  }
+
+ private:
+  sigset_t set_{};
+  std::atomic<bool> done_{false};
+  std::thread thread_;
+};
+
+}  // namespace
+
+int run_component(int argc, char** argv, const std::string& kind,
+                  const std::function<void(Node&)>& body) {
+  NodeOptions opt;
+  opt.name = kind;
+  CLI::App app("skinwbc " + kind + " component");
+  app.add_option("--graph", opt.graph_path, "deployment graph XML file")->required();
+  app.add_option("--name", opt.name, "this component's name in the graph")
+      ->capture_default_str();
+  app.add_option("--domain", opt.domain, "DDS domain id (overrides the graph's)")
+      ->check(CLI::Range(0, 232));
+  app.add_option("--dds-profile", opt.profile_path,
+                 "Fast DDS XML profile (default: $SKINWBC_DDS_PROFILE or the shipped one)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+
+  std::atomic<bool> stop{false};
+  dds::GuardCondition guard;
+  SignalThread signals(stop, guard);
+  const std::string who = "skinwbc_" + kind + " '" + opt.name + "'";
+  std::unique_ptr<Node> node;
+  try {
+    node = std::make_unique<Node>(opt, stop, guard);
+    body(*node);
+    node->set_state(LifecycleState::kShutdown);
+    node->publish_status();
+    return 0;
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "%s: configuration error: %s\n", who.c_str(), e.what());
+    if (node) node->set_state(LifecycleState::kError);
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: error: %s\n", who.c_str(), e.what());
+    if (node) node->set_state(LifecycleState::kError);
+    return 1;
+  }
+}
+
+}  // namespace skinwbc::runtime

@@ -1,0 +1,138 @@
+#pragma once
+/// @file
+/// The lifecycle every skinwbc process goes through, in one place.
+///
+///     skinwbc_<kind> --graph deploy/arm_pd.xml --name <component> [--domain N]
+///
+/// run_component() parses the command line, loads the component's parameters
+/// from the graph file, creates the DDS participant from the shipped profile,
+/// turns SIGINT/SIGTERM into a clean stop, and publishes the component's
+/// ComponentStatus (lifecycle state, per-cycle compute time, latency, missed,
+/// late and rejected counts) on the "status" topic. The component body gets a
+/// Node and goes configure -> (peers matched) -> active -> returns; a
+/// ConfigError exits with code 2, any other failure with code 1, both after a
+/// message on stderr that says what went wrong.
+///
+/// Parameters every component understands (read before the body's own):
+///   status_period   s   period of the status sample            (0.1)
+///   match_timeout   s   how long to wait for peers to match    (30)
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "components/runtime/dds.h"
+#include "components/runtime/params.h"
+#include "components/runtime/stats.h"
+
+namespace skinwbc::runtime {
+
+struct NodeOptions {
+  std::string graph_path;
+  std::string name;
+  int domain = -1;  // < 0: the graph's domain
+  std::string profile_path;
+};
+
+class Node {
+ public:
+  Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondition& guard);
+  ~Node();
+  Node(const Node&) = delete;
+  Node& operator=(const Node&) = delete;
+
+  const std::string& name() const { return name_; }
+  const GraphSpec& graph() const { return graph_; }
+  ParamSet& params() { return *params_; }
+  Participant& participant() { return *participant_; }
+
+  /// False once SIGINT/SIGTERM arrived (or request_stop() was called).
+  bool ok() const { return !stop_.load(std::memory_order_relaxed); }
+  void request_stop();
+  dds::GuardCondition& shutdown_guard() { return guard_; }
+
+  template <typename T>
+  std::unique_ptr<Writer<T>> writer(const std::string& topic, const char* qos_profile) {
+    return std::make_unique<Writer<T>>(*participant_, topic, qos_profile);
+  }
+  template <typename T>
+  std::unique_ptr<Reader<T>> reader(const std::string& topic, const char* qos_profile) {
+    return std::make_unique<Reader<T>>(*participant_, topic, qos_profile);
+  }
+
+  /// Declare a peer this component cannot run without: `matched()` must
+  /// reach `count`. wait_for_peers() blocks until all are met.
+  template <typename Endpoint>
+  void require(Endpoint& e, int count, const std::string& role) {
+    requirements_.push_back(
+        {[&e] { return e.matched(); }, count, role + " '" + e.topic_name() + "'"});
+  }
+  /// Wait for every require()d match, publishing status meanwhile. Throws
+  /// DdsError naming what is missing after match_timeout; false on stop.
+  bool wait_for_peers();
+
+  void set_state(LifecycleState s);
+  LifecycleState state() const { return state_; }
+  void set_flags(unsigned flags) { flags_ = flags; }
+  unsigned flags() const { return flags_; }
+
+  /// Record one served cycle: its index and sim time, the compute time, and
+  /// (if >= 0) the input-to-output latency. O(1), no allocation.
+  void cycle_done(std::uint64_t cycle, double sim_time, std::int64_t compute_ns,
+                  std::int64_t latency_ns = -1);
+  /// Record an input-to-output latency measured outside cycle_done().
+  void record_latency(std::int64_t ns) { latency_.record_ns(ns); }
+  void count_missed(std::uint64_t n = 1) { missed_ += n; }
+  void count_rejected(std::uint64_t n = 1) { rejected_ += n; }
+  void count_late(std::uint64_t n = 1) { late_ += n; }
+  std::uint64_t missed() const { return missed_; }
+  std::uint64_t rejected() const { return rejected_; }
+  std::uint64_t late() const { return late_; }
+  const DurationHistogram& compute_histogram() const { return compute_; }
+  const DurationHistogram& latency_histogram() const { return latency_; }
+
+  /// Publish status if status_period has passed since the last one. Cheap;
+  /// call it from loops, including idle ones.
+  void tick();
+  void publish_status();
+
+ private:
+  struct Requirement {
+    std::function<int()> matched;
+    int count;
+    std::string what;
+  };
+
+  std::atomic<bool>& stop_;
+  dds::GuardCondition& guard_;
+  GraphSpec graph_;
+  std::string name_;
+  std::unique_ptr<ParamSet> params_;
+  std::unique_ptr<Participant> participant_;
+  std::unique_ptr<Writer<msg::ComponentStatus>> status_writer_;
+  std::vector<Requirement> requirements_;
+
+  double status_period_s_ = 0.1;
+  double match_timeout_s_ = 30.0;
+  std::int64_t next_status_ns_ = 0;
+  LifecycleState state_ = LifecycleState::kConfiguring;
+  unsigned flags_ = 0;
+  std::uint64_t cycle_ = 0;
+  double sim_time_ = 0.0;
+  std::uint64_t cycles_ = 0;
+  std::uint64_t missed_ = 0;
+  std::uint64_t rejected_ = 0;
+  std::uint64_t late_ = 0;
+  DurationHistogram compute_;
+  DurationHistogram latency_;
+  msg::ComponentStatus status_{};
+};
+
+/// Entry point of every component executable: returns the process exit code.
+int run_component(int argc, char** argv, const std::string& kind,
+                  const std::function<void(Node&)>& body);
+
+}  // namespace skinwbc::runtime

@@ -1,0 +1,60 @@
+/// skinwbc_trajectory_source: publishes the reference for every cycle.
+///
+/// Reads:  joint_state (JointState) — the sim's clock; one reference per cycle
+/// Writes: reference (ReferenceSample) — q_des, q̇_des, q̈_des at the state's
+///         sim time, with the state's cycle index
+#include <cmath>
+
+#include "components/runtime/clock.h"
+#include "components/runtime/node.h"
+#include "components/trajectory/periodic_trajectory.h"
+
+using namespace skinwbc;
+using runtime::monotonic_ns;
+
+int main(int argc, char** argv) {
+  return runtime::run_component(argc, argv, "trajectory_source", [](runtime::Node& node) {
+    auto& p = node.params();
+    const auto n = static_cast<std::size_t>(p.get_int("n_joints", 4, 1, msg::kMaxJoints));
+    trajectory::PeriodicTrajectoryParams tp;
+    tp.center = p.require_vector("center", n, -2 * M_PI, 2 * M_PI);
+    tp.amplitude = p.require_vector("amplitude", n, 0.0, M_PI);
+    tp.frequency = p.require_vector("frequency", n, 0.0, 20.0);
+    tp.phase = p.require_vector("phase", n, -2 * M_PI, 2 * M_PI);
+    tp.ramp_time = p.get_double("ramp_time", 1.0, 0.0, 60.0);
+    auto state_in = node.reader<msg::JointState>(p.get_string("state_topic", "joint_state"),
+                                                 runtime::qos::kControl);
+    auto ref_out = node.writer<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
+                                                     runtime::qos::kControl);
+    p.finish();
+    const trajectory::PeriodicTrajectory traj(tp);
+
+    node.require(*state_in, 1, "reader");
+    node.require(*ref_out, 1, "writer");
+    if (!node.wait_for_peers()) return;
+    node.set_state(runtime::LifecycleState::kActive);
+
+    runtime::InputWait wait(node.shutdown_guard());
+    wait.attach(*state_in);
+    msg::JointState st{};
+    msg::ReferenceSample ref{};
+    ref.n_joints(static_cast<uint32_t>(n));
+    while (node.ok()) {
+      if (!wait.wait(std::chrono::milliseconds(100))) {
+        node.tick();
+        continue;
+      }
+      while (state_in->take(st)) {
+        const auto t0 = monotonic_ns();
+        traj.sample(st.sim_time(), ref.position().data(), ref.velocity().data(),
+                    ref.acceleration().data());
+        ref.cycle(st.cycle());
+        ref.sim_time(st.sim_time());
+        ref.stamp_ns(monotonic_ns());
+        ref_out->write(ref);
+        const auto t1 = monotonic_ns();
+        node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
+      }
+    }
+  });
+}

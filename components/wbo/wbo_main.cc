@@ -1,0 +1,177 @@
+/// skinwbc_wbo: the whole-body optimizer, fixed-base PD mode.
+///
+/// Reads:  joint_state (JointState), reference (ReferenceSample)
+/// Writes: torque_command (TorqueCommand) — one per joint-state cycle,
+///         tracking (TrackingReport) — every `report_every` cycles and at exit
+///
+///   u = K_P (q_des − q) + K_D (q̇_des − q̇)      Calandra eq. (12) without τ_ID
+///
+/// In `sync = lockstep` the command for cycle k waits for the reference of
+/// cycle k (deterministic); in `sync = latest` it uses the newest reference
+/// and counts a stale one as late. A state with NaN/Inf or the wrong joint
+/// count is rejected and counted; no command is sent for it, so the sim's
+/// watchdog decides. The command is clamped to ±tau_max and checked finite.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "components/control/joint_pd.h"
+#include "components/runtime/clock.h"
+#include "components/runtime/node.h"
+
+using namespace skinwbc;
+using runtime::monotonic_ns;
+
+namespace {
+
+std::vector<std::string> split_names(const std::string& s, std::size_t n) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size() && !s.empty()) {
+    const auto end = s.find(',', start);
+    out.push_back(s.substr(start, end == std::string::npos ? std::string::npos : end - start));
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  for (std::size_t j = out.size(); j < n; ++j) out.push_back("joint" + std::to_string(j));
+  out.resize(n);
+  return out;
+}
+
+void fill_report(const control::TrackingStats& stats, std::uint64_t cycle, double sim_time,
+                 msg::TrackingReport& r) {
+  r.cycle(cycle);
+  r.sim_time(sim_time);
+  r.stamp_ns(monotonic_ns());
+  r.samples(stats.samples());
+  r.n_joints(static_cast<uint32_t>(stats.size()));
+  for (std::size_t j = 0; j < stats.size(); ++j) {
+    r.mean_abs_error()[j] = stats.mean_abs(j);
+    r.rms_error()[j] = stats.rms(j);
+    r.max_abs_error()[j] = stats.max_abs(j);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return runtime::run_component(argc, argv, "wbo", [](runtime::Node& node) {
+    auto& p = node.params();
+    const auto n = static_cast<std::size_t>(p.get_int("n_joints", 4, 1, msg::kMaxJoints));
+    p.get_choice("mode", "pd", {"pd"});  // PD+ID and PD+ID+CM come with the ID/GP components
+    const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
+    const auto kp = p.require_vector("kp", n, 0.0, 1e4);
+    const auto kd = p.require_vector("kd", n, 0.0, 1e3);
+    const auto tau_max = p.require_vector("tau_max", n, 0.0, 1e4);
+    const auto report_every =
+        static_cast<std::uint64_t>(p.get_int("report_every", 500, 1, 1'000'000'000));
+    const auto names = split_names(p.get_string("joint_names", ""), n);
+    auto state_in = node.reader<msg::JointState>(p.get_string("state_topic", "joint_state"),
+                                                 runtime::qos::kControl);
+    auto ref_in = node.reader<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
+                                                    runtime::qos::kControl);
+    auto cmd_out = node.writer<msg::TorqueCommand>(p.get_string("command_topic", "torque_command"),
+                                                   runtime::qos::kControl);
+    auto report_out = node.writer<msg::TrackingReport>(p.get_string("tracking_topic", "tracking"),
+                                                       runtime::qos::kStatus);
+    p.finish();
+    const control::JointPd pd(kp, kd);
+    control::TrackingStats stats(n);
+
+    node.require(*state_in, 1, "reader");
+    node.require(*ref_in, 1, "reader");
+    node.require(*cmd_out, 1, "writer");
+    if (!node.wait_for_peers()) return;
+    node.set_state(runtime::LifecycleState::kActive);
+
+    runtime::InputWait wait(node.shutdown_guard());
+    wait.attach(*state_in);
+    wait.attach(*ref_in);
+    msg::JointState st{}, incoming{};
+    msg::ReferenceSample ref{}, ref_in_sample{};
+    msg::TorqueCommand cmd{};
+    msg::TrackingReport report{};
+    cmd.n_joints(static_cast<uint32_t>(n));
+    bool have_state = false, have_ref = false, served_any = false;
+    std::uint64_t last_served = 0;
+    double last_served_time = 0.0;
+
+    while (node.ok()) {
+      if (!wait.wait(std::chrono::milliseconds(100))) {
+        node.tick();
+        continue;
+      }
+      while (ref_in->take(ref_in_sample)) {
+        ref = ref_in_sample;
+        have_ref = true;
+      }
+      while (state_in->take(incoming)) {
+        // A newer state arriving before the previous one was served: that
+        // cycle got no command from us.
+        if (have_state && incoming.cycle() != st.cycle()) node.count_missed();
+        st = incoming;
+        have_state = true;
+      }
+      if (!have_state) continue;
+      if (served_any && st.cycle() == last_served) {
+        // The sim re-sent a state it is still waiting on: answer it again.
+        cmd_out->write(cmd);
+        have_state = false;
+        continue;
+      }
+      if (!have_ref || (lockstep && ref.cycle() != st.cycle())) continue;  // wait for it
+      const auto t0 = monotonic_ns();
+      have_state = false;
+      if (st.n_joints() != n || ref.n_joints() != n ||
+          !control::all_finite(st.position().data(), n) ||
+          !control::all_finite(st.velocity().data(), n) ||
+          !control::all_finite(ref.position().data(), n) ||
+          !control::all_finite(ref.velocity().data(), n)) {
+        node.count_rejected();
+        continue;
+      }
+      if (ref.cycle() != st.cycle()) node.count_late();
+      double* tau = cmd.torque().data();
+      pd.compute(ref.position().data(), ref.velocity().data(), st.position().data(),
+                 st.velocity().data(), tau);
+      for (std::size_t j = 0; j < n; ++j) tau[j] = std::clamp(tau[j], -tau_max[j], tau_max[j]);
+      if (!control::all_finite(tau, n)) {  // cannot happen with finite inputs; never send it
+        node.count_rejected();
+        continue;
+      }
+      cmd.cycle(st.cycle());
+      cmd.sim_time(st.sim_time());
+      cmd.source_stamp_ns(st.stamp_ns());
+      cmd.stamp_ns(monotonic_ns());
+      cmd_out->write(cmd);
+      stats.add(ref.position().data(), st.position().data());
+      if (st.cycle() % report_every == 0) {
+        fill_report(stats, st.cycle(), st.sim_time(), report);
+        report_out->write(report);
+      }
+      served_any = true;
+      last_served = st.cycle();
+      last_served_time = st.sim_time();
+      const auto t1 = monotonic_ns();
+      node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
+    }
+
+    if (stats.samples() > 0) {
+      fill_report(stats, last_served, last_served_time, report);
+      report_out->write(report);
+      report_out->flush(std::chrono::milliseconds(500));
+      std::printf("wbo '%s': tracking error over %llu cycles (sim time %.3f s)\n",
+                  node.name().c_str(), static_cast<unsigned long long>(stats.samples()),
+                  report.sim_time());
+      std::printf("  %-16s %12s %12s %12s\n", "joint", "mean|e| deg", "rms deg", "max deg");
+      for (std::size_t j = 0; j < n; ++j) {
+        constexpr double kDeg = 180.0 / M_PI;
+        std::printf("  %-16s %12.4f %12.4f %12.4f\n", names[j].c_str(), stats.mean_abs(j) * kDeg,
+                    stats.rms(j) * kDeg, stats.max_abs(j) * kDeg);
+      }
+      std::fflush(stdout);
+    }
+  });
+}

@@ -1,0 +1,165 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  skinwbc's shipped Fast DDS 2.9 profile.
+
+  Keeps all DDS traffic on this machine: shared memory for data between local
+  processes, and UDP bound to 127.0.0.1 only (interface whitelist), with
+  discovery by unicast to initial peers on localhost and no multicast at all
+  (a custom metatraffic unicast locator removes the default multicast ones).
+  Multi-host graphs ship their own profile naming their namespace addresses.
+
+  Discovery: Fast DDS 2.9.1 can stall ~2.8 s on a lost discovery reply, so
+  participants announce every 200 ms and send their first announcements in a
+  quick burst.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>skinwbc_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>4194304</segment_size>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>skinwbc_udp_localhost</transport_id>
+        <type>UDPv4</type>
+        <interfaceWhiteList>
+          <address>127.0.0.1</address>
+        </interfaceWhiteList>
+        <!-- initial peers are probed on the ports of participant ids 0..31 -->
+        <maxInitialPeersRange>32</maxInitialPeersRange>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <participant profile_name="skinwbc_participant" is_default_profile="true">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>skinwbc_shm</transport_id>
+          <transport_id>skinwbc_udp_localhost</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration>
+              <sec>2</sec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>200000000</nanosec>
+            </leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period>
+                <sec>0</sec>
+                <nanosec>20000000</nanosec>
+              </period>
+            </initialAnnouncements>
+          </discovery_config>
+          <metatrafficUnicastLocatorList>
+            <locator>
+              <udpv4>
+                <address>127.0.0.1</address>
+              </udpv4>
+            </locator>
+          </metatrafficUnicastLocatorList>
+          <initialPeersList>
+            <locator>
+              <udpv4>
+                <address>127.0.0.1</address>
+              </udpv4>
+            </locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- Per-cycle loop data (joint state, commands, references, sensors):
+         reliable so lock-step never loses a step, volatile (a late joiner
+         wants the next cycle, not old ones), shallow history, and data
+         sharing between processes of this host. -->
+    <data_writer profile_name="skinwbc_control">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>8</depth>
+        </historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time>
+            <sec>0</sec>
+            <nanosec>1000000</nanosec>
+          </max_blocking_time>
+        </reliability>
+        <durability>
+          <kind>VOLATILE</kind>
+        </durability>
+        <publishMode>
+          <kind>SYNCHRONOUS</kind>
+        </publishMode>
+        <data_sharing>
+          <kind>AUTOMATIC</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="skinwbc_control">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>8</depth>
+        </historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+        </reliability>
+        <durability>
+          <kind>VOLATILE</kind>
+        </durability>
+        <data_sharing>
+          <kind>AUTOMATIC</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- Status and reports: a late joiner (the launcher, a test, a monitor)
+         gets each writer's latest sample at once. -->
+    <data_writer profile_name="skinwbc_status">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>1</depth>
+        </historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+        </reliability>
+        <durability>
+          <kind>TRANSIENT_LOCAL</kind>
+        </durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="skinwbc_status">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>64</depth>
+        </historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+        </reliability>
+        <durability>
+          <kind>TRANSIENT_LOCAL</kind>
+        </durability>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
+  </profiles>
+</dds>

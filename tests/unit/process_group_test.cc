@@ -1,0 +1,74 @@
+#include "components/launcher/process_group.h"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <thread>
+
+using namespace skinwbc::launcher;
+namespace fs = std::filesystem;
+
+TEST(ProcessGroup, ReportsExitCodesAndStopsWhatRuns) {
+  ProcessGroup g;
+  g.start({"quick", "/bin/sh", {"-c", "exit 3"}});
+  g.start({"long", "/bin/sleep", {"30"}});
+  std::vector<ProcessExit> exits;
+  for (int i = 0; i < 2000 && exits.empty(); ++i) {
+    exits = g.reap();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_EQ(exits.size(), 1u);
+  EXPECT_EQ(exits[0].name, "quick");
+  EXPECT_EQ(exits[0].exit_code, 3);
+  EXPECT_FALSE(exits[0].expected);
+  EXPECT_TRUE(g.alive("long"));
+  const auto stopped = g.stop_all(std::chrono::milliseconds(2000));
+  ASSERT_EQ(stopped.size(), 1u);
+  EXPECT_EQ(stopped[0].signal, SIGTERM);
+  EXPECT_TRUE(stopped[0].expected);
+  EXPECT_EQ(g.running(), 0u);
+}
+
+TEST(ProcessGroup, EscalatesToSigkill) {
+  ProcessGroup g;
+  g.start({"stubborn", "/bin/sh", {"-c", "trap '' TERM; sleep 30"}});
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // let the trap be installed
+  const auto stopped = g.stop_all(std::chrono::milliseconds(200));
+  ASSERT_EQ(stopped.size(), 1u);
+  EXPECT_EQ(stopped[0].signal, SIGKILL);
+}
+
+TEST(ProcessGroup, MissingExecutableIsAClearError) {
+  ProcessGroup g;
+  try {
+    g.start({"ghost", "skinwbc_no_such_program", {}});
+    FAIL() << "expected an error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("skinwbc_no_such_program"), std::string::npos);
+  }
+}
+
+TEST(CleanStaleShm, RemovesOnlyUnusedFastDdsFiles) {
+  const fs::path dir = fs::temp_directory_path() / ("skinwbc_shm_test_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  auto touch = [&](const std::string& n) {
+    const int fd = ::open((dir / n).c_str(), O_CREAT | O_RDWR, 0600);
+    return fd;
+  };
+  ::close(touch("fastrtps_deadbeef"));
+  ::close(touch("fast_datasharing_01.0f_1"));
+  ::close(touch("unrelated_file"));
+  const int held = touch("fastrtps_inuse");  // kept open: "a live process uses it"
+  EXPECT_EQ(clean_stale_shm(dir.string()), 2);
+  EXPECT_FALSE(fs::exists(dir / "fastrtps_deadbeef"));
+  EXPECT_FALSE(fs::exists(dir / "fast_datasharing_01.0f_1"));
+  EXPECT_TRUE(fs::exists(dir / "unrelated_file"));
+  EXPECT_TRUE(fs::exists(dir / "fastrtps_inuse"));
+  ::close(held);
+  fs::remove_all(dir);
+}
