@@ -41,6 +41,10 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sim/CMakeLists.txt)
   add_subdirectory(sim)
 endif()
 
+if(SKINWBC_BUILD_BENCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/bench/CMakeLists.txt)
+  add_subdirectory(tests/bench)
+endif()
+
 if(SKINWBC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

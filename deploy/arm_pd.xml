@@ -33,8 +33,8 @@
     <param name="mode" value="pd"/>
     <param name="sync" value="lockstep"/>
     <param name="n_joints" value="4"/>
-    <param name="kp" value="40 40 25 20"/>
-    <param name="kd" value="4 4 2.5 2"/>
+    <param name="kp" value="40 40 20 20"/>
+    <param name="kd" value="1.0 1.0 0.3 0.4"/>
     <param name="tau_max" value="84 84 34 20"/>
     <param name="joint_names" value="shoulder_pitch,shoulder_roll,shoulder_yaw,elbow"/>
     <param name="report_every" value="500"/>

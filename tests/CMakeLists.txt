@@ -17,3 +17,23 @@ skinwbc_unit_test(idl_layout_test skinwbc_runtime)
 skinwbc_unit_test(trajectory_test skinwbc_trajectory)
 skinwbc_unit_test(joint_pd_test skinwbc_control)
 skinwbc_unit_test(process_group_test skinwbc_launcher)
+
+# Multi-process integration tests: real executables, real DDS, the Simbody
+# sim. Each uses its own DDS domain; they run one at a time (RUN_SERIAL) so
+# the lock-step loop has the machine's two cores to itself.
+add_library(skinwbc_integration_harness STATIC integration/harness.cc)
+target_link_libraries(skinwbc_integration_harness PUBLIC skinwbc_launcher GTest::gtest)
+target_compile_definitions(skinwbc_integration_harness PRIVATE
+  SKINWBC_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+target_compile_options(skinwbc_integration_harness PRIVATE ${SKINWBC_WARNINGS})
+
+function(skinwbc_integration_test name)
+  add_executable(${name} integration/${name}.cc)
+  target_compile_options(${name} PRIVATE ${SKINWBC_WARNINGS})
+  target_link_libraries(${name} PRIVATE skinwbc_integration_harness ${ARGN} GTest::gtest_main)
+  add_dependencies(${name} skinwbc_sim skinwbc_wbo skinwbc_trajectory_source skinwbc_launch)
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 600)
+endfunction()
+
+skinwbc_integration_test(arm_tracking_test skinwbc_arm_model skinwbc_trajectory)

@@ -72,9 +72,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "skinwbc_launch: %s\n", why.c_str());
       rc = 1;
     }
-    runner.poll();
-    const auto statuses = runner.statuses();
     const auto exits = runner.stop();
+    runner.poll();  // the components' last words: their shutdown status
+    const auto statuses = runner.statuses();
     std::printf("skinwbc_launch: final status\n");
     std::printf("  %-20s %-10s %10s %8s %8s %8s %12s %12s\n", "component", "state", "cycles",
                 "missed", "late", "rejected", "compute p99", "latency p99");
@@ -101,10 +101,12 @@ int main(int argc, char** argv) {
     }
   } catch (const runtime::ConfigError& e) {
     std::fprintf(stderr, "skinwbc_launch: configuration error: %s\n", e.what());
-    return 2;
+    rc = 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skinwbc_launch: error: %s\n", e.what());
-    return 1;
+    rc = 1;
   }
+  // Every participant, ours included, is gone now: remove what they left.
+  launcher::clean_stale_shm();
   return rc;
 }

@@ -181,15 +181,21 @@ int run_component(int argc, char** argv, const std::string& kind,
     node = std::make_unique<Node>(opt, stop, guard);
     body(*node);
     node->set_state(LifecycleState::kShutdown);
-    node->publish_status();
+    node->flush_status();
     return 0;
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "%s: configuration error: %s\n", who.c_str(), e.what());
-    if (node) node->set_state(LifecycleState::kError);
+    if (node) {
+      node->set_state(LifecycleState::kError);
+      node->flush_status();
+    }
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", who.c_str(), e.what());
-    if (node) node->set_state(LifecycleState::kError);
+    if (node) {
+      node->set_state(LifecycleState::kError);
+      node->flush_status();
+    }
     return 1;
   }
 }

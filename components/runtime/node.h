@@ -98,6 +98,9 @@ class Node {
   /// call it from loops, including idle ones.
   void tick();
   void publish_status();
+  /// Wait (bounded) until every status reader has the latest sample: used
+  /// on the way out so the launcher sees the final state.
+  void flush_status() { status_writer_->flush(std::chrono::milliseconds(300)); }
 
  private:
   struct Requirement {

@@ -7,9 +7,9 @@ namespace {
 thread_local std::size_t t_allocations = 0;
 }
 
-namespace skinwbc::testing {
+namespace skinwbc::test {
 std::size_t thread_allocations() { return t_allocations; }
-}  // namespace skinwbc::testing
+}  // namespace skinwbc::test
 
 void* operator new(std::size_t n) {
   ++t_allocations;

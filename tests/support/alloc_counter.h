@@ -7,7 +7,7 @@
 
 #include <cstddef>
 
-namespace skinwbc::testing {
+namespace skinwbc::test {
 
 std::size_t thread_allocations();
 
@@ -20,4 +20,4 @@ class AllocationGuard {
   std::size_t start_;
 };
 
-}  // namespace skinwbc::testing
+}  // namespace skinwbc::test

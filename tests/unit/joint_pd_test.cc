@@ -39,7 +39,7 @@ TEST(JointPd, ControlStepDoesNotAllocate) {
   JointPd pd({1, 2, 3, 4}, {1, 1, 1, 1});
   TrackingStats s(4);
   double a[4] = {1, 2, 3, 4}, b[4] = {0, 0, 0, 0}, tau[4];
-  skinwbc::testing::AllocationGuard guard;
+  skinwbc::test::AllocationGuard guard;
   for (int i = 0; i < 1000; ++i) {
     pd.compute(a, b, b, b, tau);
     s.add(a, b);

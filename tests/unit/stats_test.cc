@@ -29,7 +29,7 @@ TEST(DurationHistogram, OverflowReportsExactMax) {
 
 TEST(DurationHistogram, RecordingDoesNotAllocate) {
   DurationHistogram h;
-  skinwbc::testing::AllocationGuard guard;
+  skinwbc::test::AllocationGuard guard;
   for (int i = 0; i < 10000; ++i) h.record_ns(i * 37);
   EXPECT_EQ(guard.count(), 0u);
 }

@@ -60,7 +60,7 @@ TEST(PeriodicTrajectory, RejectsMismatchedLengths) {
 TEST(PeriodicTrajectory, SamplingDoesNotAllocate) {
   PeriodicTrajectory t(params());
   double q[4], qd[4], qdd[4];
-  skinwbc::testing::AllocationGuard guard;
+  skinwbc::test::AllocationGuard guard;
   for (int i = 0; i < 1000; ++i) t.sample(i * 1e-3, q, qd, qdd);
   EXPECT_EQ(guard.count(), 0u);
 }
