@@ -17,6 +17,9 @@ skinwbc_unit_test(idl_layout_test skinwbc_runtime)
 skinwbc_unit_test(trajectory_test skinwbc_trajectory)
 skinwbc_unit_test(joint_pd_test skinwbc_control)
 skinwbc_unit_test(process_group_test skinwbc_launcher)
+skinwbc_unit_test(dds_test skinwbc_launcher)
+skinwbc_unit_test(arm_hardware_test skinwbc_arm_hardware)
+skinwbc_unit_test(arm_model_test skinwbc_arm_model)
 
 # Multi-process integration tests: real executables, real DDS, the Simbody
 # sim. Each uses its own DDS domain; they run one at a time (RUN_SERIAL) so
@@ -37,3 +40,6 @@ function(skinwbc_integration_test name)
 endfunction()
 
 skinwbc_integration_test(arm_tracking_test skinwbc_arm_model skinwbc_trajectory)
+skinwbc_integration_test(watchdog_test)
+skinwbc_integration_test(nan_command_test skinwbc_arm_model)
+skinwbc_integration_test(config_errors_test)

@@ -1,0 +1,23 @@
+# Simbody model of the 4-DoF iCub-like arm: plain C++, no DDS. The sim process
+# and the inverse-dynamics component link it; headers are included as
+# "sim/arm_model.h" and "sim/arm_params.h".
+add_library(skinwbc_arm_model STATIC
+  arm_model.cc
+  arm_params.cc
+)
+target_include_directories(skinwbc_arm_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+# SYSTEM so Simbody's own headers do not trip our warning flags (here or in
+# targets that link this one).
+target_include_directories(skinwbc_arm_model SYSTEM PUBLIC ${Simbody_INCLUDE_DIR})
+target_link_libraries(skinwbc_arm_model PUBLIC ${Simbody_LIBRARIES})
+target_compile_options(skinwbc_arm_model PRIVATE ${SKINWBC_WARNINGS})
+target_compile_features(skinwbc_arm_model PUBLIC cxx_std_17)
+
+# -- sim executable (lead) --
+add_library(skinwbc_arm_hardware STATIC arm_hardware.cc)
+target_link_libraries(skinwbc_arm_hardware PUBLIC skinwbc_arm_model)
+target_compile_options(skinwbc_arm_hardware PRIVATE ${SKINWBC_WARNINGS})
+
+add_executable(skinwbc_sim sim_main.cc)
+target_link_libraries(skinwbc_sim PRIVATE skinwbc_runtime skinwbc_arm_hardware)
+target_compile_options(skinwbc_sim PRIVATE ${SKINWBC_WARNINGS})

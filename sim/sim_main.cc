@@ -1,0 +1,276 @@
+/// skinwbc_sim: the Simbody process that plays the robot hardware.
+///
+/// Reads:  torque_command (TorqueCommand)
+/// Writes: joint_state (JointState) — every cycle, with encoder/torque noise
+///         status (ComponentStatus) — damping / waiting flags, rejected,
+///         late and missed command counts, sensor-to-command latency
+///
+/// mode = lockstep: the sim publishes the state of cycle k and advances only
+///   when the command for cycle k arrives — deterministic whatever the load.
+///   If it waits longer than `lockstep_wait_timeout` (wall clock) after the
+///   first command, the watchdog trips: joints are damped and the sim runs on
+///   the wall clock until a valid command for the current cycle arrives.
+/// mode = realtime: a wall-clock loop at 1/dt; at each tick the newest
+///   command wins; a tick with no new command is a missed cycle, one that
+///   answers an older state is late. The watchdog trips after
+///   `watchdog_timeout` without a valid command.
+#include <time.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "components/runtime/clock.h"
+#include "components/runtime/node.h"
+#include "sim/arm_hardware.h"
+
+using namespace skinwbc;
+using runtime::monotonic_ns;
+
+namespace {
+
+constexpr unsigned kStateDamping = 1u;  // JointState::flags bit
+
+struct SimIo {
+  runtime::Node& node;
+  sim::ArmHardware& hw;
+  runtime::Writer<msg::JointState>& state_out;
+  msg::JointState st{};
+  sim::SensorReading rd{};
+  std::uint64_t cycle = 0;
+  std::int64_t last_publish_ns = 0;   // last write, re-sends included
+  std::int64_t cycle_start_ns = 0;    // first write of this cycle's state
+
+  void publish() {
+    hw.read(rd);
+    st.cycle(cycle);
+    st.sim_time(hw.time());
+    st.n_joints(sim::kArmDof);
+    for (int j = 0; j < sim::kArmDof; ++j) {
+      st.position()[j] = rd.q[j];
+      st.velocity()[j] = rd.qd[j];
+      st.torque()[j] = rd.tau[j];
+    }
+    st.flags(hw.damping() ? kStateDamping : 0u);
+    resend();
+    cycle_start_ns = last_publish_ns;
+  }
+  // Same sample again (same noise): a re-send must not change the data.
+  void resend() {
+    last_publish_ns = monotonic_ns();
+    st.stamp_ns(last_publish_ns);
+    state_out.write(st);
+  }
+  void set_flags(bool waiting, bool realtime) {
+    unsigned f = 0;
+    if (hw.damping()) f |= runtime::status_flags::kDamping;
+    if (waiting) f |= runtime::status_flags::kWaitingCommand;
+    if (realtime) f |= runtime::status_flags::kRealTime;
+    node.set_flags(f);
+  }
+};
+
+void sleep_until_ns(std::int64_t t) {
+  timespec ts{};
+  ts.tv_sec = t / 1'000'000'000LL;
+  ts.tv_nsec = t % 1'000'000'000LL;
+  clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return runtime::run_component(argc, argv, "sim", [](runtime::Node& node) {
+    auto& p = node.params();
+    p.get_choice("robot", "icub_arm", {"icub_arm"});  // the humanoid is the next robot
+    const bool realtime = p.get_choice("mode", "lockstep", {"lockstep", "realtime"}) == "realtime";
+    sim::ArmParams arm = sim::icub_left_arm();
+    sim::HardwareConfig hc;
+    hc.dt = p.get_double("dt", 0.001, 1e-5, 0.1);
+    hc.encoder_noise = p.get_double("encoder_noise", hc.encoder_noise, 0.0, 0.1);
+    hc.velocity_noise = p.get_double("velocity_noise", hc.velocity_noise, 0.0, 1.0);
+    hc.torque_noise = p.get_double("torque_noise", hc.torque_noise, 0.0, 10.0);
+    hc.seed = static_cast<std::uint64_t>(p.get_int("seed", 1, 0, 1L << 62));
+    hc.watchdog_timeout = p.get_double("watchdog_timeout", hc.watchdog_timeout, 1e-4, 60.0);
+    const auto damping = p.get_vector("damping", {hc.damping.begin(), hc.damping.end()},
+                                      sim::kArmDof, 0.0, 1e3);
+    std::copy(damping.begin(), damping.end(), hc.damping.begin());
+    const auto q0 = p.get_vector("initial_position", {arm.q0.begin(), arm.q0.end()},
+                                 sim::kArmDof, -2 * M_PI, 2 * M_PI);
+    std::copy(q0.begin(), q0.end(), arm.q0.begin());
+    const double duration = p.get_double("duration", 0.0, 0.0, 1e7);
+    const double wait_timeout = p.get_double("lockstep_wait_timeout", 1.0, 1e-3, 3600.0);
+    const double resend_period = p.get_double("resend_period", 0.05, 1e-3, 10.0);
+    const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 0, 64));
+    auto cmd_in = node.reader<msg::TorqueCommand>(p.get_string("command_topic", "torque_command"),
+                                                  runtime::qos::kControl);
+    auto state_out = node.writer<msg::JointState>(p.get_string("state_topic", "joint_state"),
+                                                  runtime::qos::kControl);
+    p.finish();
+    sim::ArmHardware hw(arm, hc);  // throws on bad parameters before anything runs
+
+    node.require(*state_out, expect_readers, "writer");
+    if (!node.wait_for_peers()) return;
+    const std::uint64_t last_cycle =
+        duration > 0.0 ? static_cast<std::uint64_t>(std::llround(duration / hc.dt))
+                       : ~std::uint64_t{0};
+    const auto dt_ns = static_cast<std::int64_t>(std::llround(hc.dt * 1e9));
+
+    SimIo io{node, hw, *state_out};
+    runtime::InputWait wait(node.shutdown_guard());
+    wait.attach(*cmd_in);
+    msg::TorqueCommand cmd{}, newest{};
+    bool started = false, have_newest = false, finished = false;
+    std::uint64_t watchdog_trips = 0;
+    std::int64_t wall_start = 0, wall_end = 0;
+
+    io.set_flags(true, realtime);
+    node.set_state(runtime::LifecycleState::kActive);
+    io.publish();
+
+    // Accept `c` as the command for this step; true if it was valid.
+    auto submit = [&](const msg::TorqueCommand& c) {
+      const auto v = hw.submit(c.torque().data(), c.n_joints());
+      if (v == sim::CommandVerdict::kRejectedSize || v == sim::CommandVerdict::kRejectedNonFinite) {
+        node.count_rejected();
+        return false;
+      }
+      return true;
+    };
+    auto advance = [&](std::int64_t latency_ns) {
+      const auto t0 = monotonic_ns();
+      const bool was_damping = hw.damping();
+      hw.step();
+      if (hw.damping() && !was_damping) ++watchdog_trips;
+      ++io.cycle;
+      io.publish();
+      io.set_flags(false, realtime);
+      node.cycle_done(io.cycle, hw.time(), monotonic_ns() - t0, latency_ns);
+      if (io.cycle >= last_cycle) {
+        finished = true;
+        wall_end = monotonic_ns();
+        node.set_state(runtime::LifecycleState::kFinished);
+      }
+    };
+
+    if (!realtime) {
+      std::int64_t next_free_run = 0;
+      while (node.ok()) {
+        const std::int64_t now = monotonic_ns();
+        std::int64_t until = finished ? now + 100'000'000
+                                      : io.last_publish_ns + static_cast<std::int64_t>(resend_period * 1e9);
+        if (started && !finished) {
+          until = std::min(until, io.cycle_start_ns + static_cast<std::int64_t>(wait_timeout * 1e9));
+        }
+        if (hw.damping() && !finished) until = std::min(until, next_free_run);
+        if (until > now) wait.wait(std::chrono::microseconds((until - now) / 1000 + 1));
+        bool answered = false;
+        std::int64_t latency = -1;
+        while (cmd_in->take(cmd)) {
+          if (finished || cmd.cycle() != io.cycle) {
+            if (cmd.cycle() < io.cycle) node.count_late();
+            continue;
+          }
+          if (answered) continue;  // a duplicate answer to a re-sent state
+          latency = monotonic_ns() - cmd.source_stamp_ns();
+          if (submit(cmd) || started) answered = true;
+        }
+        if (finished) {
+          node.tick();
+          continue;
+        }
+        if (answered) {
+          if (!started) {
+            started = true;
+            wall_start = monotonic_ns();
+          }
+          advance(latency);
+          continue;
+        }
+        const std::int64_t t = monotonic_ns();
+        if (hw.damping()) {
+          if (t >= next_free_run) {  // free-run on the wall clock while damped
+            advance(-1);
+            next_free_run = t + dt_ns;
+          }
+        } else if (started && t - io.cycle_start_ns > static_cast<std::int64_t>(wait_timeout * 1e9)) {
+          std::fprintf(stderr, "sim: watchdog: no valid command for cycle %llu within %.3f s; damping\n",
+                       static_cast<unsigned long long>(io.cycle), wait_timeout);
+          hw.trip_watchdog();
+          ++watchdog_trips;
+          io.set_flags(false, realtime);
+          node.publish_status();
+          next_free_run = t;
+        } else if (t - io.last_publish_ns >= static_cast<std::int64_t>(resend_period * 1e9)) {
+          io.resend();  // covers a peer that matched after the first write
+          node.tick();
+        }
+      }
+    } else {
+      std::int64_t next_tick = monotonic_ns() + dt_ns;
+      std::uint64_t last_applied = ~std::uint64_t{0};
+      while (node.ok()) {
+        // Until the tick, take commands as they arrive to time them.
+        for (std::int64_t now = monotonic_ns(); now < next_tick; now = monotonic_ns()) {
+          if (!wait.wait(std::chrono::microseconds((next_tick - now) / 1000 + 1))) break;
+          while (cmd_in->take(cmd)) {
+            if (cmd.cycle() == io.cycle) {
+              node.record_latency(monotonic_ns() - cmd.source_stamp_ns());
+            }
+            if (!have_newest || cmd.cycle() >= newest.cycle()) {
+              newest = cmd;
+              have_newest = true;
+            }
+          }
+        }
+        sleep_until_ns(next_tick);
+        if (finished) {
+          next_tick += dt_ns;
+          node.tick();
+          continue;
+        }
+        const bool fresh = have_newest && newest.cycle() != last_applied;
+        if (fresh) {
+          last_applied = newest.cycle();
+          if (newest.cycle() < io.cycle) node.count_late();
+          if (submit(newest) && !started) {
+            started = true;
+            wall_start = monotonic_ns();
+          }
+        } else if (started) {
+          node.count_missed();
+        }
+        if (started) {
+          advance(-1);
+        } else {
+          io.resend();
+          node.tick();
+        }
+        next_tick += dt_ns;
+        const std::int64_t now = monotonic_ns();
+        if (now > next_tick + dt_ns) {  // we overran: those ticks are missed
+          const auto behind = static_cast<std::uint64_t>((now - next_tick) / dt_ns);
+          if (started) node.count_missed(behind);
+          next_tick += static_cast<std::int64_t>(behind) * dt_ns;
+        }
+      }
+    }
+
+    if (wall_end == 0) wall_end = monotonic_ns();
+    const double wall_s = started ? static_cast<double>(wall_end - wall_start) * 1e-9 : 0.0;
+    const auto& lat = node.latency_histogram();
+    std::printf(
+        "sim '%s': %s, %llu steps, sim time %.3f s, wall %.3f s (%.0f steps/s); commands: %llu "
+        "rejected, %llu clamped, %llu late, %llu missed cycles; watchdog trips %llu; "
+        "sensor-to-command latency p50 %.1f us, p99 %.1f us, max %.1f us\n",
+        node.name().c_str(), realtime ? "realtime" : "lockstep",
+        static_cast<unsigned long long>(hw.steps()), hw.time(), wall_s,
+        wall_s > 0 ? static_cast<double>(hw.steps()) / wall_s : 0.0,
+        static_cast<unsigned long long>(node.rejected()),
+        static_cast<unsigned long long>(hw.clamped()),
+        static_cast<unsigned long long>(node.late()),
+        static_cast<unsigned long long>(node.missed()),
+        static_cast<unsigned long long>(watchdog_trips), lat.percentile_us(0.5),
+        lat.percentile_us(0.99), lat.max_us());
+    std::fflush(stdout);
+  });
+}

@@ -1,0 +1,87 @@
+// Bad input at start-up: every executable must refuse a broken graph with a
+// message naming file, line and field, exit non-zero, and leave nothing
+// running.
+#include <gtest/gtest.h>
+
+#include "tests/integration/harness.h"
+
+using namespace skinwbc;
+
+namespace {
+
+struct Case {
+  const char* executable;
+  const char* component_xml;  // the component element
+  const char* expect;         // in the message
+  int line;                   // reported line
+};
+
+class ConfigErrors : public ::testing::TestWithParam<Case> {};
+
+TEST_P(ConfigErrors, ExitWithFileLineAndField) {
+  const Case c = GetParam();
+  test::TempDir dir;
+  const std::string path = dir.write("bad.xml", std::string("<graph name=\"bad\">\n") +
+                                                   c.component_xml + "\n</graph>\n");
+  std::string out;
+  const int rc = test::run_capture(test::bin_dir() + "/" + c.executable + " --graph " + path +
+                                       " --name c --domain 35",
+                                   out);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find(path + ":" + std::to_string(c.line) + ":"), std::string::npos) << out;
+  EXPECT_NE(out.find(c.expect), std::string::npos) << out;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AllComponents, ConfigErrors,
+    ::testing::Values(
+        Case{"skinwbc_sim",
+             "<component name=\"c\" executable=\"skinwbc_sim\">\n"
+             "  <param name=\"dtt\" value=\"0.001\"/>\n</component>",
+             "unknown parameter 'dtt'", 3},
+        Case{"skinwbc_sim",
+             "<component name=\"c\" executable=\"skinwbc_sim\">\n"
+             "  <param name=\"mode\" value=\"fast\"/>\n</component>",
+             "parameter 'mode': expected one of lockstep | realtime, got 'fast'", 3},
+        Case{"skinwbc_sim",
+             "<component name=\"c\" executable=\"skinwbc_sim\">\n"
+             "  <param name=\"dt\" value=\"nan\"/>\n</component>",
+             "parameter 'dt': expected a number in", 3},
+        Case{"skinwbc_wbo",
+             "<component name=\"c\" executable=\"skinwbc_wbo\">\n"
+             "  <param name=\"kp\" value=\"1 2 3\"/>\n</component>",
+             "parameter 'kp': expected 4 numbers", 3},
+        Case{"skinwbc_wbo",
+             "<component name=\"c\" executable=\"skinwbc_wbo\">\n"
+             "  <param name=\"kp\" value=\"1 2 3 4\"/>\n</component>",
+             "missing required parameter 'kd'", 2},
+        Case{"skinwbc_trajectory_source",
+             "<component name=\"c\" executable=\"skinwbc_trajectory_source\">\n"
+             "  <param name=\"center\" value=\"0 0 0 0\"\n</component>",
+             "malformed XML", 3}));
+
+TEST(ConfigErrors, MissingGraphFile) {
+  std::string out;
+  const int rc = test::run_capture(test::bin_dir() + "/skinwbc_sim --graph /nonexistent.xml", out);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find("/nonexistent.xml: cannot open graph file"), std::string::npos) << out;
+}
+
+TEST(ConfigErrors, LauncherNamesTheComponentThatFailedAndStopsTheRest) {
+  test::TempDir dir;
+  std::string xml = test::arm_graph_xml(1.0, "", "<param name=\"kp_typo\" value=\"1\"/>");
+  const std::string path = dir.write("arm.xml", xml);
+  std::string out;
+  const int rc = test::run_capture(
+      test::bin_dir() + "/skinwbc_launch --graph " + path + " --domain 36 --start-timeout 30", out);
+  EXPECT_NE(rc, 0) << out;
+  EXPECT_NE(out.find("unknown parameter 'kp_typo'"), std::string::npos) << out;
+  EXPECT_NE(out.find("'wbo'"), std::string::npos) << out;
+  EXPECT_NE(out.find("exited with code 2"), std::string::npos) << out;
+  // Nothing half-started: the launcher stopped sim and trajectory too.
+  std::string ps;
+  test::run_capture("pgrep -f -- '[-]-domain 36' || true", ps);
+  EXPECT_TRUE(ps.empty()) << ps;
+}
+
+}  // namespace
