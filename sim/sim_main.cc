@@ -213,9 +213,8 @@ int main(int argc, char** argv) {
         for (std::int64_t now = monotonic_ns(); now < next_tick; now = monotonic_ns()) {
           if (!wait.wait(std::chrono::microseconds((next_tick - now) / 1000 + 1))) break;
           while (cmd_in->take(cmd)) {
-            if (cmd.cycle() == io.cycle) {
-              node.record_latency(monotonic_ns() - cmd.source_stamp_ns());
-            }
+            // Every command, late ones too: the tail is what matters here.
+            node.record_latency(monotonic_ns() - cmd.source_stamp_ns());
             if (!have_newest || cmd.cycle() >= newest.cycle()) {
               newest = cmd;
               have_newest = true;

@@ -2,11 +2,15 @@
 
 #include <CLI/CLI.hpp>
 #include <pthread.h>
+#include <sched.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <thread>
 
@@ -30,6 +34,43 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   params_ = std::make_unique<ParamSet>(graph_.file, graph_.component(name_));
   status_period_s_ = params_->get_double("status_period", 0.1, 0.001, 10.0);
   match_timeout_s_ = params_->get_double("match_timeout", 30.0, 0.1, 3600.0);
+  const int rt_priority = static_cast<int>(params_->get_int("rt_priority", 0, 0, 98));
+  const std::string cpus = params_->get_string("cpus", "any");
+  if (cpus != "any") {
+    // Before the participant exists, so every DDS thread inherits it.
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    std::size_t start = 0;
+    while (start <= cpus.size()) {
+      const auto end = cpus.find(',', start);
+      const std::string tok = cpus.substr(start, end == std::string::npos ? std::string::npos : end - start);
+      char* endp = nullptr;
+      const long cpu = std::strtol(tok.c_str(), &endp, 10);
+      if (tok.empty() || *endp != '\0' || cpu < 0 || cpu >= CPU_SETSIZE) {
+        params_->reject("cpus", "CPU numbers like \"1\" or \"0,1\", or \"any\"");
+      }
+      CPU_SET(static_cast<int>(cpu), &set);
+      if (end == std::string::npos) break;
+      start = end + 1;
+    }
+    if (pthread_setaffinity_np(pthread_self(), sizeof(set), &set) != 0) {
+      std::fprintf(stderr, "skinwbc '%s': warning: CPU affinity '%s' refused; running unpinned\n",
+                   name_.c_str(), cpus.c_str());
+    }
+  }
+  if (rt_priority > 0) {
+    // Before the participant exists, so every DDS thread inherits it.
+    sched_param sp{};
+    sp.sched_priority = rt_priority;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
+      std::fprintf(stderr, "skinwbc '%s': warning: SCHED_FIFO %d refused (%s); running with normal scheduling\n",
+                   name_.c_str(), rt_priority, std::strerror(errno));
+    }
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+      std::fprintf(stderr, "skinwbc '%s': warning: mlockall refused (%s)\n", name_.c_str(),
+                   std::strerror(errno));
+    }
+  }
   const int domain = options.domain >= 0 ? options.domain : graph_.domain;
   participant_ = std::make_unique<Participant>(
       name_, domain, options.profile_path.empty() ? default_profile_path() : options.profile_path);

@@ -16,6 +16,12 @@
 /// Parameters every component understands (read before the body's own):
 ///   status_period   s   period of the status sample            (0.1)
 ///   match_timeout   s   how long to wait for peers to match    (30)
+///   rt_priority     -   SCHED_FIFO priority of the whole process, DDS
+///                       threads included, with memory locked; 0 = normal
+///                       scheduling. Refused by the OS: a warning, not an
+///                       error (the loop still runs, with more jitter).  (0)
+///   cpus            -   CPUs the process (DDS threads included) may run on,
+///                       e.g. "1" or "0,1"                          ("any")
 
 #include <atomic>
 #include <cstdint>

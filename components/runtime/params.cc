@@ -251,6 +251,14 @@ std::vector<double> ParamSet::require_vector(const std::string& name, std::size_
   return get_vector(name, std::vector<double>(n, 0.0), n, lo, hi);
 }
 
+void ParamSet::reject(const std::string& name, const std::string& expected) const {
+  for (const auto& e : spec_.params) {
+    if (e.name == name) fail(e, expected);
+  }
+  throw ConfigError(where(file_, spec_.line) + "component '" + spec_.name + "', parameter '" +
+                    name + "': expected " + expected);
+}
+
 void ParamSet::finish() const {
   for (const auto& e : spec_.params) {
     if (!e.used) {

@@ -81,6 +81,10 @@ class ParamSet {
   std::vector<double> require_vector(const std::string& name, std::size_t n, double lo,
                                      double hi);
 
+  /// Throw the ConfigError for a given parameter whose value a component
+  /// found wrong by a check of its own (file:line, field, expected vs got).
+  [[noreturn]] void reject(const std::string& name, const std::string& expected) const;
+
   /// Throws ConfigError naming every parameter that no get_*() asked for.
   void finish() const;
 

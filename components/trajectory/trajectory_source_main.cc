@@ -1,8 +1,13 @@
 /// skinwbc_trajectory_source: publishes the reference for every cycle.
 ///
-/// Reads:  joint_state (JointState) — the sim's clock; one reference per cycle
-/// Writes: reference (ReferenceSample) — q_des, q̇_des, q̈_des at the state's
-///         sim time, with the state's cycle index
+/// Reads:  joint_state (JointState) — the sim's clock
+/// Writes: reference (ReferenceSample) — q_des, q̇_des, q̈_des for a cycle
+///
+/// On the state of cycle k it publishes the reference of cycle k + 1 (at
+/// sim time t_k + dt), one cycle ahead, so the optimizer already holds it
+/// when state k + 1 arrives: the loop's critical path stays sim → optimizer
+/// → sim. The first state seen (or a re-sent one) also gets its own cycle's
+/// reference.
 #include <cmath>
 
 #include "components/runtime/clock.h"
@@ -22,6 +27,7 @@ int main(int argc, char** argv) {
     tp.frequency = p.require_vector("frequency", n, 0.0, 20.0);
     tp.phase = p.require_vector("phase", n, -2 * M_PI, 2 * M_PI);
     tp.ramp_time = p.get_double("ramp_time", 1.0, 0.0, 60.0);
+    const double dt = p.get_double("dt", 0.001, 1e-5, 0.1);  // must equal the sim's dt
     auto state_in = node.reader<msg::JointState>(p.get_string("state_topic", "joint_state"),
                                                  runtime::qos::kControl);
     auto ref_out = node.writer<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
@@ -39,6 +45,15 @@ int main(int argc, char** argv) {
     msg::JointState st{};
     msg::ReferenceSample ref{};
     ref.n_joints(static_cast<uint32_t>(n));
+    auto publish = [&](std::uint64_t cycle, double t) {
+      traj.sample(t, ref.position().data(), ref.velocity().data(), ref.acceleration().data());
+      ref.cycle(cycle);
+      ref.sim_time(t);
+      ref.stamp_ns(monotonic_ns());
+      ref_out->write(ref);
+    };
+    bool any = false;
+    std::uint64_t ahead = 0;  // the newest cycle published
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
@@ -46,14 +61,15 @@ int main(int argc, char** argv) {
       }
       while (state_in->take(st)) {
         const auto t0 = monotonic_ns();
-        traj.sample(st.sim_time(), ref.position().data(), ref.velocity().data(),
-                    ref.acceleration().data());
-        ref.cycle(st.cycle());
-        ref.sim_time(st.sim_time());
-        ref.stamp_ns(monotonic_ns());
-        ref_out->write(ref);
+        const std::uint64_t k = st.cycle();
+        // The reference of cycle c is always sampled at c * dt, whichever
+        // state triggered it, so a re-published cycle is bit-identical.
+        if (!any || ahead != k + 1) publish(k, static_cast<double>(k) * dt);  // first or a jump
+        publish(k + 1, static_cast<double>(k + 1) * dt);
+        any = true;
+        ahead = k + 1;
         const auto t1 = monotonic_ns();
-        node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
+        node.cycle_done(k, st.sim_time(), t1 - t0, t1 - st.stamp_ns());
       }
     }
   });

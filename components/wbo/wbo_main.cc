@@ -6,9 +6,10 @@
 ///
 ///   u = K_P (q_des − q) + K_D (q̇_des − q̇)      Calandra eq. (12) without τ_ID
 ///
-/// In `sync = lockstep` the command for cycle k waits for the reference of
-/// cycle k (deterministic); in `sync = latest` it uses the newest reference
-/// and counts a stale one as late. A state with NaN/Inf or the wrong joint
+/// References are joined to states by cycle. In `sync = lockstep` the
+/// command for cycle k waits for the reference of cycle k (deterministic);
+/// in `sync = latest` it uses the reference of cycle k if it is there, else
+/// the newest older one, counted as late. A state with NaN/Inf or the wrong joint
 /// count is rejected and counted; no command is sent for it, so the sim's
 /// watchdog decides. The command is clamped to ±tau_max and checked finite.
 #include <algorithm>
@@ -19,6 +20,7 @@
 
 #include "components/control/joint_pd.h"
 #include "components/runtime/clock.h"
+#include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
 
 using namespace skinwbc;
@@ -90,11 +92,12 @@ int main(int argc, char** argv) {
     wait.attach(*state_in);
     wait.attach(*ref_in);
     msg::JointState st{}, incoming{};
-    msg::ReferenceSample ref{}, ref_in_sample{};
+    runtime::CycleBuffer<msg::ReferenceSample> refs;
+    msg::ReferenceSample ref_in_sample{};
     msg::TorqueCommand cmd{};
     msg::TrackingReport report{};
     cmd.n_joints(static_cast<uint32_t>(n));
-    bool have_state = false, have_ref = false, served_any = false;
+    bool have_state = false, served_any = false;
     std::uint64_t last_served = 0;
     double last_served_time = 0.0;
 
@@ -103,10 +106,7 @@ int main(int argc, char** argv) {
         node.tick();
         continue;
       }
-      while (ref_in->take(ref_in_sample)) {
-        ref = ref_in_sample;
-        have_ref = true;
-      }
+      while (ref_in->take(ref_in_sample)) refs.store(ref_in_sample);
       while (state_in->take(incoming)) {
         // A newer state arriving before the previous one was served: that
         // cycle got no command from us.
@@ -121,7 +121,10 @@ int main(int argc, char** argv) {
         have_state = false;
         continue;
       }
-      if (!have_ref || (lockstep && ref.cycle() != st.cycle())) continue;  // wait for it
+      const msg::ReferenceSample* match = refs.find(st.cycle());
+      if (match == nullptr && !lockstep) match = refs.latest_up_to(st.cycle());
+      if (match == nullptr) continue;  // wait for it
+      const msg::ReferenceSample& ref = *match;
       const auto t0 = monotonic_ns();
       have_state = false;
       if (st.n_joints() != n || ref.n_joints() != n ||

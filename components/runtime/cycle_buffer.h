@@ -1,0 +1,54 @@
+#pragma once
+/// @file
+/// The last N samples of a topic indexed by cycle: how a component joins
+/// inputs that belong to the same control cycle (a state and the reference
+/// for its cycle, later τ_ID and τ_CM of that cycle) without allocating.
+///
+/// Samples may arrive early (a producer that previews a cycle ahead) or in
+/// bursts; a sample for cycle c occupies slot c mod N and replaces an older
+/// cycle there.
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+namespace skinwbc::runtime {
+
+template <typename T, std::size_t N = 8>
+class CycleBuffer {
+ public:
+  void store(const T& sample) {
+    Slot& s = slots_[sample.cycle() % N];
+    s.sample = sample;
+    s.valid = true;
+    if (!any_ || sample.cycle() > newest_) newest_ = sample.cycle();
+    any_ = true;
+  }
+  /// The sample of exactly `cycle`, or nullptr.
+  const T* find(std::uint64_t cycle) const {
+    const Slot& s = slots_[cycle % N];
+    return s.valid && s.sample.cycle() == cycle ? &s.sample : nullptr;
+  }
+  /// The newest sample whose cycle is <= `cycle` still held, or nullptr.
+  const T* latest_up_to(std::uint64_t cycle) const {
+    const T* best = nullptr;
+    for (const Slot& s : slots_) {
+      if (s.valid && s.sample.cycle() <= cycle && (!best || s.sample.cycle() > best->cycle())) {
+        best = &s.sample;
+      }
+    }
+    return best;
+  }
+  bool empty() const { return !any_; }
+
+ private:
+  struct Slot {
+    T sample{};
+    bool valid = false;
+  };
+  std::array<Slot, N> slots_{};
+  std::uint64_t newest_ = 0;
+  bool any_ = false;
+};
+
+}  // namespace skinwbc::runtime

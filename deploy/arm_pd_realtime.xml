@@ -1,0 +1,47 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  The 4-DoF iCub-like arm tracking a periodic reference under joint PD
+  control (Calandra eq. 12 without the ID term), on the wall clock at 1 kHz: the
+  sim ticks every 1 ms, the newest command wins, and missed or late
+  commands are counted.
+
+    skinwbc_launch --graph deploy/arm_pd_realtime.xml
+
+  Joint order everywhere: shoulder_pitch, shoulder_roll, shoulder_yaw, elbow.
+  The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).
+-->
+<graph name="arm_pd_realtime" domain="18">
+  <component name="sim" executable="skinwbc_sim">
+    <param name="robot" value="icub_arm"/>
+    <param name="mode" value="realtime"/>
+    <param name="rt_priority" value="60"/>
+    <param name="dt" value="0.001"/>
+    <param name="duration" value="10"/>
+    <param name="seed" value="1"/>
+    <param name="watchdog_timeout" value="0.05"/>
+    <param name="expect_readers" value="2"/>
+  </component>
+
+  <component name="trajectory" executable="skinwbc_trajectory_source">
+    <param name="n_joints" value="4"/>
+    <!-- rad; centre = the sim's initial posture -->
+    <param name="center" value="-0.5235988 0.5235988 0.0 0.7853982"/>
+    <param name="amplitude" value="0.35 0.35 0.45 0.45"/>
+    <param name="frequency" value="0.4 0.3 0.5 0.4"/>
+    <param name="phase" value="0 0 0 0"/>
+    <param name="ramp_time" value="1.0"/>
+    <param name="rt_priority" value="50"/>
+  </component>
+
+  <component name="wbo" executable="skinwbc_wbo">
+    <param name="mode" value="pd"/>
+    <param name="sync" value="latest"/>
+    <param name="rt_priority" value="55"/>
+    <param name="n_joints" value="4"/>
+    <param name="kp" value="40 40 20 20"/>
+    <param name="kd" value="1.0 1.0 0.3 0.4"/>
+    <param name="tau_max" value="84 84 34 20"/>
+    <param name="joint_names" value="shoulder_pitch,shoulder_roll,shoulder_yaw,elbow"/>
+    <param name="report_every" value="500"/>
+  </component>
+</graph>
