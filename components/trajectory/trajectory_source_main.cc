@@ -6,8 +6,10 @@
 /// On the state of cycle k it publishes the reference of cycle k + 1 (at
 /// sim time t_k + dt), one cycle ahead, so the optimizer already holds it
 /// when state k + 1 arrives: the loop's critical path stays sim → optimizer
-/// → sim. The first state seen (or a re-sent one) also gets its own cycle's
-/// reference.
+/// → sim. A state that does not directly follow the previous one — the
+/// first, a re-send (the sim repeats a state until it is answered), or a
+/// jump — also gets its own cycle's reference again, so a reference lost to
+/// a reader that matched late or overflowed is always recovered.
 #include <cmath>
 
 #include "components/runtime/clock.h"
@@ -53,7 +55,7 @@ int main(int argc, char** argv) {
       ref_out->write(ref);
     };
     bool any = false;
-    std::uint64_t ahead = 0;  // the newest cycle published
+    std::uint64_t last_state = 0;  // cycle of the previous state
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
@@ -64,10 +66,10 @@ int main(int argc, char** argv) {
         const std::uint64_t k = st.cycle();
         // The reference of cycle c is always sampled at c * dt, whichever
         // state triggered it, so a re-published cycle is bit-identical.
-        if (!any || ahead != k + 1) publish(k, static_cast<double>(k) * dt);  // first or a jump
+        if (!any || k != last_state + 1) publish(k, static_cast<double>(k) * dt);
         publish(k + 1, static_cast<double>(k + 1) * dt);
         any = true;
-        ahead = k + 1;
+        last_state = k;
         const auto t1 = monotonic_ns();
         node.cycle_done(k, st.sim_time(), t1 - t0, t1 - st.stamp_ns());
       }

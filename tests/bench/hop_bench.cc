@@ -105,6 +105,10 @@ constexpr const char* kPingTopic = "bench_ping";
 constexpr const char* kPongTopic = "bench_pong";
 constexpr std::int64_t kRoundTripTimeoutNs = 5'000'000'000;  // a lost partner, not a slow one
 constexpr std::chrono::milliseconds kMatchTimeout{30'000};
+// The pong process repeats its hello this often until the first ping comes.
+constexpr std::chrono::milliseconds kHelloPeriod{10};
+// TorqueCommand::cycle of the hello: no real cycle ever gets this index.
+constexpr std::uint64_t kHelloCycle = UINT64_MAX;
 constexpr int kWatchdogStallTicks = 5;  // 1 s ticks: no progress for 5 s ends the run
 constexpr int kResultFd = 3;            // where the dds ping process writes its samples
 constexpr double kGoalRatio = 1.5;
@@ -562,16 +566,28 @@ bool take_before(runtime::Reader<T>& reader, runtime::InputWait& input, T& out,
   }
 }
 
-void require_matches(runtime::Participant& p, int matched_writer, int matched_reader,
+void require_matched(bool writer_matched, bool reader_matched, int domain,
                      const std::string& who) {
-  if (matched_writer < 1 || matched_reader < 1) {
+  if (!writer_matched || !reader_matched) {
     throw BenchError(who + ": partner did not match within " +
                      std::to_string(kMatchTimeout.count() / 1000) + " s on DDS domain " +
-                     std::to_string(p.domain()) + " (writer matched: " +
-                     std::to_string(matched_writer) + ", reader matched: " +
-                     std::to_string(matched_reader) + ")");
+                     std::to_string(domain) + " (writer matched: " +
+                     (writer_matched ? "yes" : "no") + ", reader matched: " +
+                     (reader_matched ? "yes" : "no") + ")");
   }
 }
+
+// Start-up handshake. Matching is only known per side: A's writer reports
+// B's reader matched well before B's reader has matched A's writer (measured
+// ~70 ms earlier with both processes on one CPU), and a VOLATILE data-sharing
+// reader that matches late starts at the writer's current position, so a
+// sample written in that window is lost for good, reliability
+// notwithstanding (the first ping then never arrives). Hence a hello: B says
+// hello once both of ITS endpoints matched, and repeats it every
+// kHelloPeriod until A's first ping arrives (a hello can fall into the same
+// window on A's side). A sends its first ping only after a hello, i.e. once
+// all four endpoint pairs are matched. No sleeping: every step waits on a
+// DDS condition.
 
 int run_dds_pong(const Config& cfg) {
   set_affinity(cfg.cpu);  // before the participant: its threads inherit the mask
@@ -585,20 +601,37 @@ int run_dds_pong(const Config& cfg) {
   // its reader matched is lost.
   const bool w = pong_out.wait_matched(1, kMatchTimeout);
   const bool r = ping_in.wait_matched(1, kMatchTimeout);
-  require_matches(participant, w ? 1 : 0, r ? 1 : 0, "dds pong");
+  require_matched(w, r, cfg.domain, "dds pong");
 
   msg::JointState state{};
   msg::TorqueCommand command{};
   command.n_joints(msg::kMaxJoints);
   std::uint64_t empty_wakeups = 0;
+
+  // Hello until the first ping (see the start-up handshake above).
+  command.cycle(kHelloCycle);
+  const std::int64_t hello_deadline = monotonic_ns() + kMatchTimeout.count() * 1'000'000LL;
+  bool have_first = false;
+  while (!have_first) {
+    if (monotonic_ns() > hello_deadline) {
+      throw BenchError("dds pong: no ping within " +
+                       std::to_string(kMatchTimeout.count() / 1000) +
+                       " s of saying hello (ping process lost?)");
+    }
+    command.stamp_ns(monotonic_ns());
+    if (!pong_out.write(command)) throw BenchError("dds pong: writing hello failed");
+    std::uint64_t ignored = 0;
+    have_first = take_before(ping_in, input, state,
+                             monotonic_ns() + kHelloPeriod.count() * 1'000'000LL, ignored);
+  }
+
   const auto total = static_cast<std::uint64_t>(cfg.total());
   for (std::uint64_t i = 0; i < total; ++i) {
-    // The first ping may wait for A to finish its own matching.
-    const std::int64_t timeout_ns =
-        i == 0 ? kMatchTimeout.count() * 1'000'000LL : kRoundTripTimeoutNs;
-    if (!take_before(ping_in, input, state, monotonic_ns() + timeout_ns, empty_wakeups)) {
+    if (i > 0 &&
+        !take_before(ping_in, input, state, monotonic_ns() + kRoundTripTimeoutNs, empty_wakeups)) {
       throw BenchError("dds pong: no ping " + std::to_string(i) + " within " +
-                       std::to_string(timeout_ns / 1'000'000'000) + " s (ping process lost?)");
+                       std::to_string(kRoundTripTimeoutNs / 1'000'000'000) +
+                       " s (ping process lost?)");
     }
     if (state.cycle() != i) {
       throw BenchError("dds pong: got ping " + std::to_string(state.cycle()) + ", expected " +
@@ -648,7 +681,7 @@ int run_dds_ping(const Config& cfg) {
   input.attach(pong_in);
   const bool w = ping_out.wait_matched(1, kMatchTimeout);
   const bool r = pong_in.wait_matched(1, kMatchTimeout);
-  require_matches(participant, w ? 1 : 0, r ? 1 : 0, "dds ping");
+  require_matched(w, r, cfg.domain, "dds ping");
 
   // A realistic sample: the full fixed-size JointState the sim sends.
   msg::JointState state{};
@@ -659,21 +692,31 @@ int run_dds_ping(const Config& cfg) {
     state.torque()[j] = 0.1 * j;
   }
   msg::TorqueCommand command{};
+  std::uint64_t empty_wakeups = 0;
+  // B's hello: from now on every endpoint pair is matched on both sides.
+  if (!take_before(pong_in, input, command, monotonic_ns() + kMatchTimeout.count() * 1'000'000LL,
+                   empty_wakeups)) {
+    throw BenchError("dds ping: no hello from the pong process within " +
+                     std::to_string(kMatchTimeout.count() / 1000) + " s");
+  }
+  if (command.cycle() != kHelloCycle) throw BenchError("dds ping: first sample is not a hello");
+  empty_wakeups = 0;
+
   std::vector<std::int64_t> samples;
   samples.reserve(static_cast<std::size_t>(cfg.iterations));
-  std::uint64_t empty_wakeups = 0;
   const auto total = static_cast<std::uint64_t>(cfg.total());
   for (std::uint64_t i = 0; i < total; ++i) {
     const std::int64_t t0 = monotonic_ns();
     state.cycle(i);
     state.stamp_ns(t0);
     if (!ping_out.write(state)) throw BenchError("dds ping: write failed");
-    const std::int64_t timeout_ns =
-        i == 0 ? kMatchTimeout.count() * 1'000'000LL : kRoundTripTimeoutNs;
-    if (!take_before(pong_in, input, command, t0 + timeout_ns, empty_wakeups)) {
-      throw BenchError("dds ping: no answer to ping " + std::to_string(i) + " within " +
-                       std::to_string(timeout_ns / 1'000'000'000) + " s (pong process lost?)");
-    }
+    do {
+      if (!take_before(pong_in, input, command, t0 + kRoundTripTimeoutNs, empty_wakeups)) {
+        throw BenchError("dds ping: no answer to ping " + std::to_string(i) + " within " +
+                         std::to_string(kRoundTripTimeoutNs / 1'000'000'000) +
+                         " s (pong process lost?)");
+      }
+    } while (command.cycle() == kHelloCycle);  // repeats still queued from the handshake
     const std::int64_t t1 = monotonic_ns();
     if (command.cycle() != i || command.source_stamp_ns() != t0) {
       throw BenchError("dds ping: answer for cycle " + std::to_string(command.cycle()) +
