@@ -75,8 +75,16 @@
 
     <!-- Per-cycle loop data (joint state, commands, references, sensors):
          reliable so lock-step never loses a step, volatile (a late joiner
-         wants the next cycle, not old ones), shallow history, and data
-         sharing between processes of this host. -->
+         wants the next cycle, not old ones), shallow history, over the
+         shared-memory transport.
+
+         Data sharing is OFF although every type qualifies for it (fixed
+         size, plain): with Fast DDS 2.9.1, SIGKILLing a process while it
+         holds a data-sharing notification lock made its peers' DDS threads
+         throw "Interprocess mutex timeout when locking" and abort the whole
+         process (seen killing the optimizer in watchdog_test: the sim died).
+         A dead component must never take the robot's hardware process with
+         it. docs/PERFORMANCE.md measures what this costs per hop. -->
     <data_writer profile_name="skinwbc_control">
       <topic>
         <historyQos>
@@ -99,7 +107,7 @@
           <kind>SYNCHRONOUS</kind>
         </publishMode>
         <data_sharing>
-          <kind>AUTOMATIC</kind>
+          <kind>OFF</kind>
         </data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
@@ -119,7 +127,7 @@
           <kind>VOLATILE</kind>
         </durability>
         <data_sharing>
-          <kind>AUTOMATIC</kind>
+          <kind>OFF</kind>
         </data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
@@ -141,6 +149,12 @@
         <durability>
           <kind>TRANSIENT_LOCAL</kind>
         </durability>
+        <!-- Copied into the reader: with data sharing a reader drops the
+             samples of a writer whose process has gone, and a component's
+             last status is exactly what must survive it. -->
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_writer>
@@ -158,6 +172,12 @@
         <durability>
           <kind>TRANSIENT_LOCAL</kind>
         </durability>
+        <!-- Copied into the reader: with data sharing a reader drops the
+             samples of a writer whose process has gone, and a component's
+             last status is exactly what must survive it. -->
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>

@@ -19,7 +19,9 @@
 #include <cmath>
 #include <cstdio>
 
+#include "components/runtime/async_writer.h"
 #include "components/runtime/clock.h"
+#include "components/runtime/inbox.h"
 #include "components/runtime/node.h"
 #include "sim/arm_hardware.h"
 
@@ -33,7 +35,7 @@ constexpr unsigned kStateDamping = 1u;  // JointState::flags bit
 struct SimIo {
   runtime::Node& node;
   sim::ArmHardware& hw;
-  runtime::Writer<msg::JointState>& state_out;
+  runtime::AsyncWriter<msg::JointState>& state_out;
   msg::JointState st{};
   sim::SensorReading rd{};
   std::uint64_t cycle = 0;
@@ -101,10 +103,13 @@ int main(int argc, char** argv) {
     const double wait_timeout = p.get_double("lockstep_wait_timeout", 1.0, 1e-3, 3600.0);
     const double resend_period = p.get_double("resend_period", 0.05, 1e-3, 10.0);
     const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 0, 64));
-    auto cmd_in = node.reader<msg::TorqueCommand>(p.get_string("command_topic", "torque_command"),
-                                                  runtime::qos::kControl);
-    auto state_out = node.writer<msg::JointState>(p.get_string("state_topic", "joint_state"),
-                                                  runtime::qos::kControl);
+    // Neither reading commands nor publishing states may stall the
+    // hardware's cycle or its watchdog: both go through threads of their
+    // own (see inbox.h and async_writer.h).
+    auto cmd_in = std::make_unique<runtime::Inbox<msg::TorqueCommand>>(
+        node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
+    auto state_out = std::make_unique<runtime::AsyncWriter<msg::JointState>>(
+        node.participant(), p.get_string("state_topic", "joint_state"), runtime::qos::kControl);
     p.finish();
     sim::ArmHardware hw(arm, hc);  // throws on bad parameters before anything runs
 
@@ -116,9 +121,10 @@ int main(int argc, char** argv) {
     const auto dt_ns = static_cast<std::int64_t>(std::llround(hc.dt * 1e9));
 
     SimIo io{node, hw, *state_out};
-    runtime::InputWait wait(node.shutdown_guard());
-    wait.attach(*cmd_in);
     msg::TorqueCommand cmd{}, newest{};
+    std::int64_t arrival = 0;
+    // A shutdown request wakes the inbox wait at most this late.
+    constexpr std::int64_t kMaxWaitNs = 20'000'000;
     bool started = false, have_newest = false, finished = false;
     std::uint64_t watchdog_trips = 0;
     std::int64_t wall_start = 0, wall_end = 0;
@@ -162,16 +168,16 @@ int main(int argc, char** argv) {
           until = std::min(until, io.cycle_start_ns + static_cast<std::int64_t>(wait_timeout * 1e9));
         }
         if (hw.damping() && !finished) until = std::min(until, next_free_run);
-        if (until > now) wait.wait(std::chrono::microseconds((until - now) / 1000 + 1));
+        if (until > now) cmd_in->wait_until(std::min(until, now + kMaxWaitNs));
         bool answered = false;
         std::int64_t latency = -1;
-        while (cmd_in->take(cmd)) {
+        while (cmd_in->take(cmd, arrival)) {
           if (finished || cmd.cycle() != io.cycle) {
             if (cmd.cycle() < io.cycle) node.count_late();
             continue;
           }
           if (answered) continue;  // a duplicate answer to a re-sent state
-          latency = monotonic_ns() - cmd.source_stamp_ns();
+          latency = arrival - cmd.source_stamp_ns();
           if (submit(cmd) || started) answered = true;
         }
         if (finished) {
@@ -193,8 +199,11 @@ int main(int argc, char** argv) {
             next_free_run = t + dt_ns;
           }
         } else if (started && t - io.cycle_start_ns > static_cast<std::int64_t>(wait_timeout * 1e9)) {
-          std::fprintf(stderr, "sim: watchdog: no valid command for cycle %llu within %.3f s; damping\n",
-                       static_cast<unsigned long long>(io.cycle), wait_timeout);
+          std::fprintf(stderr,
+                       "sim: watchdog: no valid command for cycle %llu within %.3f s; damping "
+                       "(monotonic %.6f s)\n",
+                       static_cast<unsigned long long>(io.cycle), wait_timeout,
+                       static_cast<double>(t) * 1e-9);
           hw.trip_watchdog();
           ++watchdog_trips;
           io.set_flags(false, realtime);
@@ -210,11 +219,11 @@ int main(int argc, char** argv) {
       std::uint64_t last_applied = ~std::uint64_t{0};
       while (node.ok()) {
         // Until the tick, take commands as they arrive to time them.
-        for (std::int64_t now = monotonic_ns(); now < next_tick; now = monotonic_ns()) {
-          if (!wait.wait(std::chrono::microseconds((next_tick - now) / 1000 + 1))) break;
-          while (cmd_in->take(cmd)) {
+        for (std::int64_t now = monotonic_ns(); now < next_tick && node.ok(); now = monotonic_ns()) {
+          if (!cmd_in->wait_until(std::min(next_tick, now + kMaxWaitNs))) continue;
+          while (cmd_in->take(cmd, arrival)) {
             // Every command, late ones too: the tail is what matters here.
-            node.record_latency(monotonic_ns() - cmd.source_stamp_ns());
+            node.record_latency(arrival - cmd.source_stamp_ns());
             if (!have_newest || cmd.cycle() >= newest.cycle()) {
               newest = cmd;
               have_newest = true;

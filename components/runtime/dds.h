@@ -105,7 +105,16 @@ class Writer {
   Writer& operator=(const Writer&) = delete;
 
   const std::string& topic_name() const { return topic_name_; }
-  bool write(const T& sample) { return writer_->write(const_cast<T*>(&sample)); }
+  /// False if DDS refused or failed: Fast DDS can throw from a send to a
+  /// peer that died holding one of its interprocess locks; that must not
+  /// take this process down.
+  bool write(const T& sample) {
+    try {
+      return writer_->write(const_cast<T*>(&sample));
+    } catch (const std::exception&) {
+      return false;
+    }
+  }
   int matched() const {
     dds::PublicationMatchedStatus st;
     writer_->get_publication_matched_status(st);

@@ -74,7 +74,8 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   const int domain = options.domain >= 0 ? options.domain : graph_.domain;
   participant_ = std::make_unique<Participant>(
       name_, domain, options.profile_path.empty() ? default_profile_path() : options.profile_path);
-  status_writer_ = writer<msg::ComponentStatus>("status", qos::kStatus);
+  status_writer_ =
+      std::make_unique<AsyncWriter<msg::ComponentStatus, 4>>(*participant_, "status", qos::kStatus);
   const auto n = std::min(name_.size(), status_.name().size() - 1);
   std::memcpy(status_.name().data(), name_.data(), n);
   status_.pid(static_cast<int32_t>(getpid()));

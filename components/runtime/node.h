@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "components/runtime/async_writer.h"
 #include "components/runtime/dds.h"
 #include "components/runtime/params.h"
 #include "components/runtime/stats.h"
@@ -121,7 +122,8 @@ class Node {
   std::string name_;
   std::unique_ptr<ParamSet> params_;
   std::unique_ptr<Participant> participant_;
-  std::unique_ptr<Writer<msg::ComponentStatus>> status_writer_;
+  // Async: publishing status must never stall a loop (see async_writer.h).
+  std::unique_ptr<AsyncWriter<msg::ComponentStatus, 4>> status_writer_;
   std::vector<Requirement> requirements_;
 
   double status_period_s_ = 0.1;

@@ -79,10 +79,13 @@
 #include <chrono>
 #include <climits>
 #include <cmath>
+#include <condition_variable>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
+#include <mutex>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -345,6 +348,7 @@ struct Config {
   int domain = 201;
   std::string placement = "all";
   std::string csv_path;
+  bool dds_listener = false;  // also measure the listener-callback variant
   // Hidden: set when re-executed as a DDS partner.
   std::string role;
   int cpu = -1;
@@ -482,6 +486,7 @@ void write_word(int fd, std::uint64_t v) {
     const ssize_t n = write(fd, &v, sizeof(v));
     if (n == static_cast<ssize_t>(sizeof(v))) return;
     if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && errno == EPIPE) throw BenchError("pipe: the partner closed its end (it died)");
     throw BenchError(n < 0 ? errno_text("pipe write") : "pipe write: short message");
   }
 }
@@ -589,6 +594,88 @@ void require_matched(bool writer_matched, bool reader_matched, int domain,
 // all four endpoint pairs are matched. No sleeping: every step waits on a
 // DDS condition.
 
+// Listener variant (--dds-listener, informational): each process answers
+// inside DataReaderListener::on_data_available, i.e. on the Fast DDS thread
+// that received the sample, instead of handing it to a thread blocked in a
+// WaitSet. It shows what that hand-off costs; the project's nodes use
+// InputWait, which is what the "dds" row and the verdict measure.
+
+/// Runs `step` for every sample a reader receives, on the listener thread,
+/// until `step` returns false or fails; the main thread only waits for the
+/// end, waking once a second to check that round trips still complete.
+class ListenerLoop : public runtime::dds::DataReaderListener {
+ public:
+  /// `step` takes and handles every sample waiting; returns false when the
+  /// run is complete. Called with the loop's mutex held; throws on error.
+  using Step = std::function<bool()>;
+
+  ListenerLoop(runtime::dds::DataReader* reader, Step step)
+      : reader_(reader), step_(std::move(step)) {}
+  ~ListenerLoop() override {
+    reader_->set_listener(nullptr);
+    std::lock_guard<std::mutex> lock(mu_);  // let a callback in progress finish first
+  }
+  ListenerLoop(const ListenerLoop&) = delete;
+  ListenerLoop& operator=(const ListenerLoop&) = delete;
+
+  /// Install the listener and run `first` (e.g. the first write) under the
+  /// mutex, so no callback can overtake it; then handle what already waits.
+  void start(const std::function<void()>& first) {
+    std::lock_guard<std::mutex> lock(mu_);
+    reader_->set_listener(this, runtime::dds::StatusMask::data_available());
+    guarded([&] {
+      first();
+      return step_();
+    });
+  }
+
+  void on_data_available(runtime::dds::DataReader*) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    guarded(step_);
+  }
+
+  /// Block until the run completes; throws on a failure in `step` or when
+  /// `progress()` did not move for kRoundTripTimeoutNs.
+  void wait(const std::function<std::uint64_t()>& progress, const std::string& who) {
+    std::unique_lock<std::mutex> lock(mu_);
+    std::uint64_t last = progress();
+    std::int64_t last_move_ns = monotonic_ns();
+    while (!done_) {
+      // Woken only at the end: a notify per sample would put the hand-off
+      // this variant avoids back in.
+      cv_.wait_for(lock, std::chrono::seconds(1));
+      if (progress() != last) {
+        last = progress();
+        last_move_ns = monotonic_ns();
+      } else if (!done_ && monotonic_ns() - last_move_ns > kRoundTripTimeoutNs) {
+        throw BenchError(who + ": no round trip for " +
+                         std::to_string(kRoundTripTimeoutNs / 1'000'000'000) +
+                         " s (partner lost?)");
+      }
+    }
+    if (!error_.empty()) throw BenchError(who + ": " + error_);
+  }
+
+ private:
+  void guarded(const Step& step) {
+    if (done_) return;
+    try {
+      if (step()) return;
+    } catch (const std::exception& e) {
+      error_ = e.what();
+    }
+    done_ = true;
+    cv_.notify_all();
+  }
+
+  runtime::dds::DataReader* reader_;
+  Step step_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool done_ = false;
+  std::string error_;
+};
+
 int run_dds_pong(const Config& cfg) {
   set_affinity(cfg.cpu);  // before the participant: its threads inherit the mask
   runtime::Participant participant("hop_bench_pong", cfg.domain, runtime::default_profile_path());
@@ -626,13 +713,7 @@ int run_dds_pong(const Config& cfg) {
   }
 
   const auto total = static_cast<std::uint64_t>(cfg.total());
-  for (std::uint64_t i = 0; i < total; ++i) {
-    if (i > 0 &&
-        !take_before(ping_in, input, state, monotonic_ns() + kRoundTripTimeoutNs, empty_wakeups)) {
-      throw BenchError("dds pong: no ping " + std::to_string(i) + " within " +
-                       std::to_string(kRoundTripTimeoutNs / 1'000'000'000) +
-                       " s (ping process lost?)");
-    }
+  auto answer = [&](std::uint64_t i) {
     if (state.cycle() != i) {
       throw BenchError("dds pong: got ping " + std::to_string(state.cycle()) + ", expected " +
                        std::to_string(i));
@@ -641,6 +722,27 @@ int run_dds_pong(const Config& cfg) {
     command.source_stamp_ns(state.stamp_ns());
     command.stamp_ns(monotonic_ns());
     if (!pong_out.write(command)) throw BenchError("dds pong: write failed");
+  };
+  if (cfg.dds_listener) {
+    std::atomic<std::uint64_t> next{1};  // ping 0 is already in `state`
+    ListenerLoop loop(ping_in.get(), [&] {
+      while (next.load(std::memory_order_relaxed) < total && ping_in.take(state)) {
+        answer(next.load(std::memory_order_relaxed));
+        next.fetch_add(1, std::memory_order_relaxed);
+      }
+      return next.load(std::memory_order_relaxed) < total;
+    });
+    loop.start([&] { answer(0); });
+    loop.wait([&] { return next.load(std::memory_order_relaxed); }, "dds pong (listener)");
+  }
+  for (std::uint64_t i = 0; i < total && !cfg.dds_listener; ++i) {
+    if (i > 0 &&
+        !take_before(ping_in, input, state, monotonic_ns() + kRoundTripTimeoutNs, empty_wakeups)) {
+      throw BenchError("dds pong: no ping " + std::to_string(i) + " within " +
+                       std::to_string(kRoundTripTimeoutNs / 1'000'000'000) +
+                       " s (ping process lost?)");
+    }
+    answer(i);
   }
   // The last answer must be acknowledged before this writer goes away.
   if (!pong_out.flush(std::chrono::milliseconds(5000))) {
@@ -705,7 +807,35 @@ int run_dds_ping(const Config& cfg) {
   std::vector<std::int64_t> samples;
   samples.reserve(static_cast<std::size_t>(cfg.iterations));
   const auto total = static_cast<std::uint64_t>(cfg.total());
-  for (std::uint64_t i = 0; i < total; ++i) {
+  if (cfg.dds_listener) {
+    std::atomic<std::uint64_t> next{0};  // the ping whose answer we wait for
+    std::int64_t t0 = 0;
+    auto send = [&] {
+      t0 = monotonic_ns();
+      state.cycle(next.load(std::memory_order_relaxed));
+      state.stamp_ns(t0);
+      if (!ping_out.write(state)) throw BenchError("dds ping: write failed");
+    };
+    ListenerLoop loop(pong_in.get(), [&] {
+      while (pong_in.take(command)) {
+        const std::int64_t t1 = monotonic_ns();
+        if (command.cycle() == kHelloCycle) continue;
+        const std::uint64_t i = next.load(std::memory_order_relaxed);
+        if (command.cycle() != i || command.source_stamp_ns() != t0) {
+          throw BenchError("dds ping: answer for cycle " + std::to_string(command.cycle()) +
+                           " to ping " + std::to_string(i));
+        }
+        if (i >= static_cast<std::uint64_t>(cfg.warmup)) samples.push_back(t1 - t0);
+        next.store(i + 1, std::memory_order_relaxed);
+        if (i + 1 == total) return false;
+        send();
+      }
+      return true;
+    });
+    loop.start(send);
+    loop.wait([&] { return next.load(std::memory_order_relaxed); }, "dds ping (listener)");
+  }
+  for (std::uint64_t i = 0; i < total && !cfg.dds_listener; ++i) {
     const std::int64_t t0 = monotonic_ns();
     state.cycle(i);
     state.stamp_ns(t0);
@@ -734,11 +864,13 @@ int run_dds_ping(const Config& cfg) {
 // ---------------------------------------------------------------------------
 // DDS ping-pong: the main process's side
 
-pid_t spawn_role(const Config& cfg, const std::string& role, int cpu, int result_fd) {
+pid_t spawn_role(const Config& cfg, const std::string& role, int cpu, int result_fd,
+                 bool listener) {
   std::vector<std::string> args = {self_exe(), "--role", role, "--cpu", std::to_string(cpu),
                                    "--domain", std::to_string(cfg.domain),
                                    "--iterations", std::to_string(cfg.iterations),
                                    "--warmup", std::to_string(cfg.warmup)};
+  if (listener) args.push_back("--dds-listener");
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   if (result_fd >= 0) {
@@ -762,11 +894,12 @@ struct DdsResult {
   std::uint64_t empty_wakeups = 0;
 };
 
-DdsResult run_dds(const Config& cfg, const Placement& placement) {
+DdsResult run_dds(const Config& cfg, const Placement& placement, bool listener) {
   PipePair results;  // close-on-exec: only the ping process gets a copy, by dup2
 
-  Child pong("dds pong process", spawn_role(cfg, "dds-pong", placement.cpu_b, -1));
-  Child ping("dds ping process", spawn_role(cfg, "dds-ping", placement.cpu_a, results.fd[1]));
+  Child pong("dds pong process", spawn_role(cfg, "dds-pong", placement.cpu_b, -1, listener));
+  Child ping("dds ping process",
+             spawn_role(cfg, "dds-ping", placement.cpu_a, results.fd[1], listener));
   results.close_end(1);  // EOF once the ping process is done or dead
 
   DdsResult out;
@@ -816,47 +949,76 @@ DdsResult run_dds(const Config& cfg, const Placement& placement) {
 // Report
 
 struct PlacementResult {
-  const Placement* placement;
+  const Placement* placement = nullptr;
   Summary dds, pipe, futex;
+  bool has_listener = false;  // --dds-listener
+  Summary dds_listener;
   std::uint64_t dds_empty_wakeups = 0;
+
+  double floor_p50() const { return std::min(pipe.p50_us, futex.p50_us); }
+  double floor_p99() const { return std::min(pipe.p99_us, futex.p99_us); }
+  std::vector<std::pair<const char*, const Summary*>> rows() const {
+    std::vector<std::pair<const char*, const Summary*>> out = {
+        {"dds", &dds}, {"pipe", &pipe}, {"futex", &futex}};
+    if (has_listener) out.insert(out.begin() + 1, {"dds-listener", &dds_listener});
+    return out;
+  }
 };
 
 void print_rows(const char* title, const PlacementResult& r, double scale) {
-  std::printf("  %-28s %9s %9s %9s %9s\n", title, "p50", "p90", "p99", "max");
-  const std::pair<const char*, const Summary*> rows[] = {
-      {"dds", &r.dds}, {"pipe", &r.pipe}, {"futex", &r.futex}};
-  for (const auto& [name, s] : rows) {
-    std::printf("    %-26s %9.2f %9.2f %9.2f %9.2f\n", name, s->p50_us * scale,
+  std::printf("  %-30s %9s %9s %9s %9s\n", title, "p50", "p90", "p99", "max");
+  for (const auto& [name, s] : r.rows()) {
+    std::printf("    %-28s %9.2f %9.2f %9.2f %9.2f\n", name, s->p50_us * scale,
                 s->p90_us * scale, s->p99_us * scale, s->max_us * scale);
   }
 }
 
+void print_ratios(const char* name, const Summary& s, const PlacementResult& r) {
+  std::printf("    %s/futex %*s %6.2fx %6.2fx\n", name, static_cast<int>(12 - std::strlen(name)),
+              "", s.p50_us / r.futex.p50_us, s.p99_us / r.futex.p99_us);
+  std::printf("    %s/pipe  %*s %6.2fx %6.2fx\n", name, static_cast<int>(12 - std::strlen(name)),
+              "", s.p50_us / r.pipe.p50_us, s.p99_us / r.pipe.p99_us);
+}
+
 void print_placement(const PlacementResult& r, const Config& cfg) {
-  const double floor_p50 = std::min(r.pipe.p50_us, r.futex.p50_us);
-  const double floor_p99 = std::min(r.pipe.p99_us, r.futex.p99_us);
-  const double ratio_p50 = r.dds.p50_us / floor_p50;
-  const double ratio_p99 = r.dds.p99_us / floor_p99;
+  const double ratio_p50 = r.dds.p50_us / r.floor_p50();
+  const double ratio_p99 = r.dds.p99_us / r.floor_p99();
   std::printf("\n== placement: %s; %d round trips each after %d warm-up\n",
               describe(*r.placement).c_str(), cfg.iterations, cfg.warmup);
   print_rows("round trip (2 hops), us", r, 1.0);
   print_rows("one hop (round trip / 2), us", r, 0.5);
-  std::printf("  ratios          p50     p99\n");
-  std::printf("    dds/futex  %6.2fx %6.2fx\n", r.dds.p50_us / r.futex.p50_us,
-              r.dds.p99_us / r.futex.p99_us);
-  std::printf("    dds/pipe   %6.2fx %6.2fx\n", r.dds.p50_us / r.pipe.p50_us,
-              r.dds.p99_us / r.pipe.p99_us);
+  std::printf("  ratios                    p50     p99\n");
+  print_ratios("dds", r.dds, r);
+  if (r.has_listener) print_ratios("dds-listener", r.dds_listener, r);
   std::printf("  floor = min(pipe, futex): p50 %.2f us, p99 %.2f us round trip "
               "(one hop %.2f / %.2f us)\n",
-              floor_p50, floor_p99, floor_p50 / 2, floor_p99 / 2);
+              r.floor_p50(), r.floor_p99(), r.floor_p50() / 2, r.floor_p99() / 2);
   std::printf("  verdict [%s]: DDS hop p50 is %.2fx the floor -> %s the goal (<= %.1fx); "
               "p99 %.2fx\n",
               r.placement->name, ratio_p50, ratio_p50 <= kGoalRatio ? "MEETS" : "MISSES",
               kGoalRatio, ratio_p99);
+  if (r.has_listener) {
+    std::printf("  (dds-listener, informational: p50 %.2fx, p99 %.2fx the floor)\n",
+                r.dds_listener.p50_us / r.floor_p50(), r.dds_listener.p99_us / r.floor_p99());
+  }
   if (r.dds_empty_wakeups > 0) {
     std::printf("  note: %llu DDS wake-ups in the ping process found nothing to take\n",
                 static_cast<unsigned long long>(r.dds_empty_wakeups));
   }
   std::fflush(stdout);
+}
+
+void print_summary(const std::vector<PlacementResult>& results) {
+  std::printf("\n== summary (round trip p50 / p99, us; ratio = dds / min(pipe, futex))\n");
+  std::printf("  %-11s %17s %17s %17s %9s %9s  %s\n", "placement", "dds", "pipe", "futex",
+              "ratio p50", "ratio p99", "goal <= 1.5x");
+  for (const auto& r : results) {
+    const double rp50 = r.dds.p50_us / r.floor_p50();
+    const double rp99 = r.dds.p99_us / r.floor_p99();
+    std::printf("  %-11s %8.2f /%7.2f %8.2f /%7.2f %8.2f /%7.2f %8.2fx %8.2fx  %s\n",
+                r.placement->name, r.dds.p50_us, r.dds.p99_us, r.pipe.p50_us, r.pipe.p99_us,
+                r.futex.p50_us, r.futex.p99_us, rp50, rp99, rp50 <= kGoalRatio ? "met" : "missed");
+  }
 }
 
 void write_csv(const std::string& path, const std::vector<PlacementResult>& results) {
@@ -865,16 +1027,12 @@ void write_csv(const std::string& path, const std::vector<PlacementResult>& resu
   f << "placement,transport,round_trips,rtt_p50_us,rtt_p90_us,rtt_p99_us,rtt_max_us,"
        "rtt_mean_us,hop_p50_us,hop_p99_us,ratio_to_floor_p50,ratio_to_floor_p99\n";
   for (const auto& r : results) {
-    const double floor_p50 = std::min(r.pipe.p50_us, r.futex.p50_us);
-    const double floor_p99 = std::min(r.pipe.p99_us, r.futex.p99_us);
-    const std::pair<const char*, const Summary*> rows[] = {
-        {"dds", &r.dds}, {"pipe", &r.pipe}, {"futex", &r.futex}};
-    for (const auto& [name, s] : rows) {
+    for (const auto& [name, s] : r.rows()) {
       char line[512];
       std::snprintf(line, sizeof(line), "%s,%s,%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n",
                     r.placement->name, name, s->count, s->p50_us, s->p90_us, s->p99_us,
-                    s->max_us, s->mean_us, s->p50_us / 2, s->p99_us / 2, s->p50_us / floor_p50,
-                    s->p99_us / floor_p99);
+                    s->max_us, s->mean_us, s->p50_us / 2, s->p99_us / 2,
+                    s->p50_us / r.floor_p50(), s->p99_us / r.floor_p99());
       f << line;
     }
   }
@@ -922,8 +1080,14 @@ int run_main(const Config& cfg) {
     if (g_interrupted.load()) return kExitInterrupted;
     auto pipe_ns = run_pipe(cfg, *p);
     if (g_interrupted.load()) return kExitInterrupted;
-    auto dds = run_dds(cfg, *p);
+    auto dds = run_dds(cfg, *p, false);
     if (g_interrupted.load()) return kExitInterrupted;
+    if (cfg.dds_listener) {
+      auto listener = run_dds(cfg, *p, true);
+      if (g_interrupted.load()) return kExitInterrupted;
+      r.has_listener = true;
+      r.dds_listener = summarize(listener.samples);
+    }
     r.futex = summarize(futex_ns);
     r.pipe = summarize(pipe_ns);
     r.dds = summarize(dds.samples);
@@ -932,16 +1096,7 @@ int run_main(const Config& cfg) {
     results.push_back(r);
   }
 
-  std::printf("\n== summary (round trip p50 / p99, us; ratio = dds / min(pipe, futex))\n");
-  std::printf("  %-11s %17s %17s %17s %9s %9s  %s\n", "placement", "dds", "pipe", "futex",
-              "ratio p50", "ratio p99", "goal <= 1.5x");
-  for (const auto& r : results) {
-    const double rp50 = r.dds.p50_us / std::min(r.pipe.p50_us, r.futex.p50_us);
-    const double rp99 = r.dds.p99_us / std::min(r.pipe.p99_us, r.futex.p99_us);
-    std::printf("  %-11s %8.2f /%7.2f %8.2f /%7.2f %8.2f /%7.2f %8.2fx %8.2fx  %s\n",
-                r.placement->name, r.dds.p50_us, r.dds.p99_us, r.pipe.p50_us, r.pipe.p99_us,
-                r.futex.p50_us, r.futex.p99_us, rp50, rp99, rp50 <= kGoalRatio ? "met" : "missed");
-  }
+  print_summary(results);
   if (!cfg.csv_path.empty()) {
     write_csv(cfg.csv_path, results);
     std::printf("  csv: %s\n", cfg.csv_path.c_str());
@@ -970,12 +1125,17 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 232))
       ->capture_default_str();
   app.add_option("--csv", cfg.csv_path, "also write the results as CSV to this file");
+  app.add_flag("--dds-listener", cfg.dds_listener,
+               "also measure a 'dds-listener' row: both processes answer inside "
+               "on_data_available instead of a WaitSet (informational, not in the verdict)");
   // Hidden: how the benchmark re-executes itself as a DDS partner.
   app.add_option("--role", cfg.role)->check(CLI::IsMember({"dds-ping", "dds-pong"}))->group("");
   app.add_option("--cpu", cfg.cpu)->group("");
   app.add_option("--result-fd", cfg.result_fd)->group("");
   CLI11_PARSE(app, argc, argv);
 
+  // A partner that died must read as EPIPE and a clear message, not kill us.
+  signal(SIGPIPE, SIG_IGN);
   if (sched_getaffinity(0, sizeof(g_initial_mask), &g_initial_mask) != 0) {
     std::perror("skinwbc_hop_bench: sched_getaffinity");
     return kExitFailure;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "components/runtime/clock.h"
 #include "tests/integration/harness.h"
 
 using namespace skinwbc;
@@ -37,6 +38,7 @@ TEST(Watchdog, KilledOptimizerPutsSimIntoDampingAndArmComesToRest) {
       << why;
   ASSERT_EQ(fx.runner().status("sim")->flags() & runtime::status_flags::kDamping, 0u);
   const auto t_kill = std::chrono::steady_clock::now();
+  std::printf("killing wbo at monotonic %.6f s\n", static_cast<double>(runtime::monotonic_ns()) * 1e-9);
   fx.runner().processes().signal("wbo", SIGKILL);
 
   ASSERT_TRUE(fx.runner().wait_until(

@@ -1,0 +1,111 @@
+#pragma once
+/// @file
+/// A reader served by a thread of its own: the consumer never calls into
+/// DDS.
+///
+/// Even take() can wait ~1 s in Fast DDS 2.9.1 when the writer's process was
+/// SIGKILLed holding an interprocess lock (the reader's own ACKNACK to it
+/// holds the reader's mutex meanwhile). A loop that must keep its cycle —
+/// the sim playing the hardware, whose watchdog must fire on time precisely
+/// when a controller died — reads through an Inbox: the thread takes samples
+/// as they arrive, stamps their arrival (CLOCK_MONOTONIC), and queues them in
+/// a preallocated ring; the loop waits on a condition variable with its own
+/// deadline.
+
+#include <array>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "components/runtime/clock.h"
+#include "components/runtime/dds.h"
+
+namespace skinwbc::runtime {
+
+template <typename T, std::size_t Capacity = 16>
+class Inbox {
+ public:
+  Inbox(Participant& p, const std::string& topic_name, const char* qos_profile)
+      : reader_(p, topic_name, qos_profile), wait_(guard_), thread_([this] { run(); }) {}
+  ~Inbox() {
+    stop_.store(true);
+    guard_.set_trigger_value(true);
+    thread_.join();
+  }
+  Inbox(const Inbox&) = delete;
+  Inbox& operator=(const Inbox&) = delete;
+
+  const std::string& topic_name() const { return reader_.topic_name(); }
+  int matched() const { return reader_.matched(); }
+
+  /// Block until a sample is queued or `deadline_ns` (CLOCK_MONOTONIC)
+  /// passes; true if one is queued.
+  bool wait_until(std::int64_t deadline_ns) {
+    std::unique_lock<std::mutex> lock(mu_);
+    while (count_ == 0) {
+      const std::int64_t now = monotonic_ns();
+      if (now >= deadline_ns) return false;
+      cv_.wait_for(lock, std::chrono::nanoseconds(deadline_ns - now));
+    }
+    return true;
+  }
+  /// Pop the oldest queued sample and the time it arrived; false if none.
+  bool take(T& out, std::int64_t& arrival_ns) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (count_ == 0) return false;
+    out = ring_[head_].sample;
+    arrival_ns = ring_[head_].arrival_ns;
+    head_ = (head_ + 1) % Capacity;
+    --count_;
+    return true;
+  }
+  /// Samples dropped because the consumer fell `Capacity` behind.
+  std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
+
+ private:
+  struct Entry {
+    T sample{};
+    std::int64_t arrival_ns = 0;
+  };
+
+  void run() {
+    wait_.attach(reader_);
+    while (!stop_.load()) {
+      wait_.wait(std::chrono::milliseconds(100));
+      while (reader_.take(scratch_)) {
+        const std::int64_t now = monotonic_ns();
+        {
+          std::lock_guard<std::mutex> lock(mu_);
+          if (count_ == Capacity) {
+            head_ = (head_ + 1) % Capacity;
+            --count_;
+            dropped_.fetch_add(1, std::memory_order_relaxed);
+          }
+          Entry& e = ring_[(head_ + count_) % Capacity];
+          e.sample = scratch_;
+          e.arrival_ns = now;
+          ++count_;
+        }
+        cv_.notify_one();
+      }
+    }
+  }
+
+  Reader<T> reader_;
+  dds::GuardCondition guard_;
+  InputWait wait_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::array<Entry, Capacity> ring_{};
+  std::size_t head_ = 0;
+  std::size_t count_ = 0;
+  T scratch_{};
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> dropped_{0};
+  std::thread thread_;  // last: starts once everything above exists
+};
+
+}  // namespace skinwbc::runtime
