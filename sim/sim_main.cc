@@ -218,9 +218,9 @@ int main(int argc, char** argv) {
       std::int64_t next_tick = monotonic_ns() + dt_ns;
       std::uint64_t last_applied = ~std::uint64_t{0};
       while (node.ok()) {
-        // Until the tick, take commands as they arrive to time them.
-        for (std::int64_t now = monotonic_ns(); now < next_tick && node.ok(); now = monotonic_ns()) {
-          if (!cmd_in->wait_until(std::min(next_tick, now + kMaxWaitNs))) continue;
+        // Until the tick, take commands as they arrive to time them; and
+        // once more at the tick, for one that came in just before it.
+        auto drain = [&] {
           while (cmd_in->take(cmd, arrival)) {
             // Every command, late ones too: the tail is what matters here.
             node.record_latency(arrival - cmd.source_stamp_ns());
@@ -229,8 +229,13 @@ int main(int argc, char** argv) {
               have_newest = true;
             }
           }
+        };
+        for (std::int64_t now = monotonic_ns(); now < next_tick && node.ok(); now = monotonic_ns()) {
+          cmd_in->wait_until(std::min(next_tick, now + kMaxWaitNs));
+          drain();
         }
         sleep_until_ns(next_tick);
+        drain();
         if (finished) {
           next_tick += dt_ns;
           node.tick();

@@ -13,6 +13,7 @@
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
@@ -185,6 +186,12 @@ class Reader {
                             keep_waiting);
   }
   dds::Condition& data_condition() { return reader_->get_statuscondition(); }
+  /// Have `listener` called on data arrival in Fast DDS's receive thread
+  /// (then the data condition no longer triggers). nullptr removes it.
+  void set_listener(dds::DataReaderListener* listener) {
+    reader_->set_listener(listener, listener ? dds::StatusMask::data_available()
+                                             : dds::StatusMask::none());
+  }
   dds::DataReader* get() { return reader_; }
 
  private:

@@ -7,10 +7,11 @@
 /// SIGKILLed holding an interprocess lock (the reader's own ACKNACK to it
 /// holds the reader's mutex meanwhile). A loop that must keep its cycle —
 /// the sim playing the hardware, whose watchdog must fire on time precisely
-/// when a controller died — reads through an Inbox: the thread takes samples
-/// as they arrive, stamps their arrival (CLOCK_MONOTONIC), and queues them in
-/// a preallocated ring; the loop waits on a condition variable with its own
-/// deadline.
+/// when a controller died — reads through an Inbox: Fast DDS's receive
+/// thread takes samples as they arrive (a listener, so no extra thread wake
+/// on the critical path), stamps their arrival (CLOCK_MONOTONIC), and queues
+/// them in a preallocated ring; the loop waits on a condition variable with
+/// its own deadline.
 
 #include <array>
 #include <atomic>
@@ -18,7 +19,6 @@
 #include <cstdint>
 #include <mutex>
 #include <string>
-#include <thread>
 
 #include "components/runtime/clock.h"
 #include "components/runtime/dds.h"
@@ -26,15 +26,14 @@
 namespace skinwbc::runtime {
 
 template <typename T, std::size_t Capacity = 16>
-class Inbox {
+class Inbox : private dds::DataReaderListener {
  public:
   Inbox(Participant& p, const std::string& topic_name, const char* qos_profile)
-      : reader_(p, topic_name, qos_profile), wait_(guard_), thread_([this] { run(); }) {}
-  ~Inbox() {
-    stop_.store(true);
-    guard_.set_trigger_value(true);
-    thread_.join();
+      : reader_(p, topic_name, qos_profile) {
+    reader_.set_listener(this);
+    drain();  // anything that arrived before the listener was set
   }
+  ~Inbox() override { reader_.set_listener(nullptr); }
   Inbox(const Inbox&) = delete;
   Inbox& operator=(const Inbox&) = delete;
 
@@ -71,41 +70,37 @@ class Inbox {
     std::int64_t arrival_ns = 0;
   };
 
-  void run() {
-    wait_.attach(reader_);
-    while (!stop_.load()) {
-      wait_.wait(std::chrono::milliseconds(100));
-      while (reader_.take(scratch_)) {
-        const std::int64_t now = monotonic_ns();
-        {
-          std::lock_guard<std::mutex> lock(mu_);
-          if (count_ == Capacity) {
-            head_ = (head_ + 1) % Capacity;
-            --count_;
-            dropped_.fetch_add(1, std::memory_order_relaxed);
-          }
-          Entry& e = ring_[(head_ + count_) % Capacity];
-          e.sample = scratch_;
-          e.arrival_ns = now;
-          ++count_;
+  void on_data_available(dds::DataReader*) override { drain(); }
+
+  void drain() {
+    std::lock_guard<std::mutex> take_lock(take_mu_);
+    while (reader_.take(scratch_)) {
+      const std::int64_t now = monotonic_ns();
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (count_ == Capacity) {
+          head_ = (head_ + 1) % Capacity;
+          --count_;
+          dropped_.fetch_add(1, std::memory_order_relaxed);
         }
-        cv_.notify_one();
+        Entry& e = ring_[(head_ + count_) % Capacity];
+        e.sample = scratch_;
+        e.arrival_ns = now;
+        ++count_;
       }
+      cv_.notify_one();
     }
   }
 
   Reader<T> reader_;
-  dds::GuardCondition guard_;
-  InputWait wait_;
+  std::mutex take_mu_;  // drain() from the constructor and the listener
   std::mutex mu_;
   std::condition_variable cv_;
   std::array<Entry, Capacity> ring_{};
   std::size_t head_ = 0;
   std::size_t count_ = 0;
   T scratch_{};
-  std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> dropped_{0};
-  std::thread thread_;  // last: starts once everything above exists
 };
 
 }  // namespace skinwbc::runtime
