@@ -3,7 +3,8 @@
   The 4-DoF iCub-like arm tracking a periodic reference under joint PD
   control (Calandra eq. 12 without the ID term), on the wall clock at 1 kHz: the
   sim ticks every 1 ms, the newest command wins, and missed or late
-  commands are counted.
+  commands are counted. The sim (the "hardware") has CPU 0 to itself; the
+  trajectory source and the optimizer share CPU 1, all SCHED_FIFO.
 
     skinwbc_launch --graph deploy/arm_pd_realtime.xml
 
@@ -15,8 +16,9 @@
     <param name="robot" value="icub_arm"/>
     <param name="mode" value="realtime"/>
     <param name="rt_priority" value="60"/>
+    <param name="cpus" value="0"/>
     <param name="dt" value="0.001"/>
-    <param name="duration" value="10"/>
+    <param name="duration" value="60"/>
     <param name="seed" value="1"/>
     <param name="watchdog_timeout" value="0.05"/>
     <param name="expect_readers" value="2"/>
@@ -31,12 +33,14 @@
     <param name="phase" value="0 0 0 0"/>
     <param name="ramp_time" value="1.0"/>
     <param name="rt_priority" value="50"/>
+    <param name="cpus" value="1"/>
   </component>
 
   <component name="wbo" executable="skinwbc_wbo">
     <param name="mode" value="pd"/>
     <param name="sync" value="latest"/>
     <param name="rt_priority" value="55"/>
+    <param name="cpus" value="1"/>
     <param name="n_joints" value="4"/>
     <param name="kp" value="40 40 20 20"/>
     <param name="kd" value="1.0 1.0 0.3 0.4"/>

@@ -127,6 +127,10 @@ int main(int argc, char** argv) {
     constexpr std::int64_t kMaxWaitNs = 20'000'000;
     bool started = false, have_newest = false, finished = false;
     std::uint64_t watchdog_trips = 0;
+    // Real-time mode: how late the sim itself woke for its ticks, and why
+    // cycles were missed (no new command at the tick / ticks skipped).
+    runtime::DurationHistogram tick_lateness;
+    std::uint64_t no_command = 0, overrun = 0;
     std::int64_t wall_start = 0, wall_end = 0;
 
     io.set_flags(true, realtime);
@@ -235,6 +239,7 @@ int main(int argc, char** argv) {
           drain();
         }
         sleep_until_ns(next_tick);
+        if (started && !finished) tick_lateness.record_ns(monotonic_ns() - next_tick);
         drain();
         if (finished) {
           next_tick += dt_ns;
@@ -251,6 +256,7 @@ int main(int argc, char** argv) {
           }
         } else if (started) {
           node.count_missed();
+          ++no_command;
         }
         if (started) {
           advance(-1);
@@ -262,7 +268,10 @@ int main(int argc, char** argv) {
         const std::int64_t now = monotonic_ns();
         if (now > next_tick + dt_ns) {  // we overran: those ticks are missed
           const auto behind = static_cast<std::uint64_t>((now - next_tick) / dt_ns);
-          if (started) node.count_missed(behind);
+          if (started) {
+            node.count_missed(behind);
+            overrun += behind;
+          }
           next_tick += static_cast<std::int64_t>(behind) * dt_ns;
         }
       }
@@ -284,6 +293,14 @@ int main(int argc, char** argv) {
         static_cast<unsigned long long>(node.missed()),
         static_cast<unsigned long long>(watchdog_trips), lat.percentile_us(0.5),
         lat.percentile_us(0.99), lat.max_us());
+    if (realtime) {
+      std::printf(
+          "sim '%s': missed cycles: %llu with no new command at the tick, %llu ticks skipped "
+          "after an overrun; tick wake-up lateness p50 %.1f us, p99 %.1f us, max %.1f us\n",
+          node.name().c_str(), static_cast<unsigned long long>(no_command),
+          static_cast<unsigned long long>(overrun), tick_lateness.percentile_us(0.5),
+          tick_lateness.percentile_us(0.99), tick_lateness.max_us());
+    }
     std::fflush(stdout);
   });
 }

@@ -3,7 +3,7 @@
 ///
 ///     skinwbc_hop_bench [--iterations 20000] [--warmup 1000]
 ///                       [--placement all|same-core|cross-core|unpinned]
-///                       [--domain 201] [--csv FILE]
+///                       [--domain 201] [--csv FILE] [--dds-listener]
 ///
 /// What is measured: the round-trip latency between TWO PROCESSES, A and B,
 /// over three transports, each with the same CPU placement:
@@ -28,9 +28,9 @@
 /// (min(pipe, futex)), measured in the same run on the same placement.
 ///
 /// Placements (sched_setaffinity in both processes, before anything else):
-///   same-core   A and B on CPU 0: a wake-up is a context switch.
-///   cross-core  A on CPU 0, B on CPU 1: each wake-up pays an IPI and, on this
-///               VM, waking an idle vCPU (~60 us per round trip).
+///   same-core   A and B on CPU 0: every wake-up is a context switch.
+///   cross-core  A on CPU 0, B on CPU 1: every wake-up is an IPI to the other
+///               vCPU, which on a VM may first have to be woken from idle.
 ///   unpinned    the mask the benchmark was started with; the scheduler picks.
 /// For dds the affinity is set before the participant exists, so every Fast
 /// DDS thread of a process (receive, data-sharing listener, events) inherits it.
@@ -43,8 +43,16 @@
 /// trips, then records --iterations round trips into a vector reserved before
 /// the loop (no allocation while measuring); percentiles are nearest-rank on
 /// the sorted nanosecond samples (DurationHistogram's 1 us bins are too coarse
-/// for a 2 us same-core round trip). A round trip is two hops; the one-hop
-/// figure printed is round trip / 2.
+/// for a round trip of a few us). A round trip is two hops; the one-hop
+/// figure printed is round trip / 2. Before the first measured ping the two
+/// DDS processes shake hands (see "Start-up handshake" below): matching
+/// alone does not guarantee the first sample arrives.
+///
+/// --dds-listener adds an informational "dds-listener" row: the same
+/// ping-pong answered inside DataReaderListener::on_data_available, to show
+/// what the hand-off from Fast DDS's receiving thread to a thread blocked in
+/// InputWait costs. The verdict is always on the "dds" row, the path the
+/// project's nodes take.
 ///
 /// Termination: every wait is bounded. DDS waits time out after 5 s per
 /// round trip (30 s for matching and the first round trip); pipe and futex
@@ -108,10 +116,7 @@ constexpr const char* kPingTopic = "bench_ping";
 constexpr const char* kPongTopic = "bench_pong";
 constexpr std::int64_t kRoundTripTimeoutNs = 5'000'000'000;  // a lost partner, not a slow one
 constexpr std::chrono::milliseconds kMatchTimeout{30'000};
-// The pong process repeats its hello this often until the first ping comes.
-constexpr std::chrono::milliseconds kHelloPeriod{10};
-// TorqueCommand::cycle of the hello: no real cycle ever gets this index.
-constexpr std::uint64_t kHelloCycle = UINT64_MAX;
+constexpr const char* kReadyTopic = "bench_ready";  // start-up handshake, see below
 constexpr int kWatchdogStallTicks = 5;  // 1 s ticks: no progress for 5 s ends the run
 constexpr int kResultFd = 3;            // where the dds ping process writes its samples
 constexpr double kGoalRatio = 1.5;
@@ -586,13 +591,17 @@ void require_matched(bool writer_matched, bool reader_matched, int domain,
 // B's reader matched well before B's reader has matched A's writer (measured
 // ~70 ms earlier with both processes on one CPU), and a VOLATILE data-sharing
 // reader that matches late starts at the writer's current position, so a
-// sample written in that window is lost for good, reliability
-// notwithstanding (the first ping then never arrives). Hence a hello: B says
-// hello once both of ITS endpoints matched, and repeats it every
-// kHelloPeriod until A's first ping arrives (a hello can fall into the same
-// window on A's side). A sends its first ping only after a hello, i.e. once
-// all four endpoint pairs are matched. No sleeping: every step waits on a
-// DDS condition.
+// ping written in that window is lost for good, reliability notwithstanding.
+// So B, once both of ITS endpoints matched, publishes one "ready" sample on
+// kReadyTopic with the kStatus QoS (TRANSIENT_LOCAL: A gets it whenever A's
+// reader matches), and A sends its first ping only after reading it, i.e.
+// once all four endpoint pairs are known matched. No sleeping: every step
+// waits on a DDS condition.
+//
+// Not a repeated hello on the control topic itself: that was tried, and when
+// A's reader matched while B kept writing hellos, A's reader was sometimes
+// left with samples it counted as unread but would not return from take()
+// (1 run in ~15, unread count 6, for 5 s) -- B's answers then never arrived.
 
 // Listener variant (--dds-listener, informational): each process answers
 // inside DataReaderListener::on_data_available, i.e. on the Fast DDS thread
@@ -618,14 +627,18 @@ class ListenerLoop : public runtime::dds::DataReaderListener {
   ListenerLoop(const ListenerLoop&) = delete;
   ListenerLoop& operator=(const ListenerLoop&) = delete;
 
-  /// Install the listener and run `first` (e.g. the first write) under the
-  /// mutex, so no callback can overtake it; then handle what already waits.
+  /// Install the listener, then run `first` under the mutex so that the
+  /// callback it provokes cannot overtake it. `first` may only write: Fast
+  /// DDS calls on_data_available with the reader's lock held, so touching
+  /// this reader while holding our mutex would invert the lock order. Nothing
+  /// can be waiting in the reader yet, because only `first` provokes the
+  /// partner's next sample.
   void start(const std::function<void()>& first) {
-    std::lock_guard<std::mutex> lock(mu_);
     reader_->set_listener(this, runtime::dds::StatusMask::data_available());
+    std::lock_guard<std::mutex> lock(mu_);
     guarded([&] {
       first();
-      return step_();
+      return true;
     });
   }
 
@@ -681,6 +694,7 @@ int run_dds_pong(const Config& cfg) {
   runtime::Participant participant("hop_bench_pong", cfg.domain, runtime::default_profile_path());
   runtime::Reader<msg::JointState> ping_in(participant, kPingTopic, runtime::qos::kControl);
   runtime::Writer<msg::TorqueCommand> pong_out(participant, kPongTopic, runtime::qos::kControl);
+  runtime::Writer<msg::ComponentStatus> ready_out(participant, kReadyTopic, runtime::qos::kStatus);
   runtime::dds::GuardCondition shutdown;  // never triggered: the run is bounded
   runtime::InputWait input(shutdown);
   input.attach(ping_in);
@@ -695,21 +709,18 @@ int run_dds_pong(const Config& cfg) {
   command.n_joints(msg::kMaxJoints);
   std::uint64_t empty_wakeups = 0;
 
-  // Hello until the first ping (see the start-up handshake above).
-  command.cycle(kHelloCycle);
-  const std::int64_t hello_deadline = monotonic_ns() + kMatchTimeout.count() * 1'000'000LL;
-  bool have_first = false;
-  while (!have_first) {
-    if (monotonic_ns() > hello_deadline) {
-      throw BenchError("dds pong: no ping within " +
-                       std::to_string(kMatchTimeout.count() / 1000) +
-                       " s of saying hello (ping process lost?)");
-    }
-    command.stamp_ns(monotonic_ns());
-    if (!pong_out.write(command)) throw BenchError("dds pong: writing hello failed");
-    std::uint64_t ignored = 0;
-    have_first = take_before(ping_in, input, state,
-                             monotonic_ns() + kHelloPeriod.count() * 1'000'000LL, ignored);
+  // Ready (see the start-up handshake above); the first ping follows it.
+  msg::ComponentStatus ready{};
+  ready.state(static_cast<std::uint32_t>(runtime::LifecycleState::kActive));
+  ready.pid(static_cast<std::int32_t>(getpid()));
+  ready.stamp_ns(monotonic_ns());
+  if (!ready_out.write(ready)) throw BenchError("dds pong: writing ready failed");
+  std::uint64_t ignored = 0;
+  if (!take_before(ping_in, input, state, monotonic_ns() + kMatchTimeout.count() * 1'000'000LL,
+                   ignored)) {
+    throw BenchError("dds pong: no first ping within " +
+                     std::to_string(kMatchTimeout.count() / 1000) +
+                     " s of being ready (ping process lost?)");
   }
 
   const auto total = static_cast<std::uint64_t>(cfg.total());
@@ -778,9 +789,12 @@ int run_dds_ping(const Config& cfg) {
   runtime::Participant participant("hop_bench_ping", cfg.domain, runtime::default_profile_path());
   runtime::Writer<msg::JointState> ping_out(participant, kPingTopic, runtime::qos::kControl);
   runtime::Reader<msg::TorqueCommand> pong_in(participant, kPongTopic, runtime::qos::kControl);
+  runtime::Reader<msg::ComponentStatus> ready_in(participant, kReadyTopic, runtime::qos::kStatus);
   runtime::dds::GuardCondition shutdown;
   runtime::InputWait input(shutdown);
   input.attach(pong_in);
+  runtime::InputWait ready_wait(shutdown);
+  ready_wait.attach(ready_in);
   const bool w = ping_out.wait_matched(1, kMatchTimeout);
   const bool r = pong_in.wait_matched(1, kMatchTimeout);
   require_matched(w, r, cfg.domain, "dds ping");
@@ -795,13 +809,13 @@ int run_dds_ping(const Config& cfg) {
   }
   msg::TorqueCommand command{};
   std::uint64_t empty_wakeups = 0;
-  // B's hello: from now on every endpoint pair is matched on both sides.
-  if (!take_before(pong_in, input, command, monotonic_ns() + kMatchTimeout.count() * 1'000'000LL,
-                   empty_wakeups)) {
-    throw BenchError("dds ping: no hello from the pong process within " +
+  // B's ready: from now on every endpoint pair is matched on both sides.
+  msg::ComponentStatus ready{};
+  if (!take_before(ready_in, ready_wait, ready,
+                   monotonic_ns() + kMatchTimeout.count() * 1'000'000LL, empty_wakeups)) {
+    throw BenchError("dds ping: the pong process did not say ready within " +
                      std::to_string(kMatchTimeout.count() / 1000) + " s");
   }
-  if (command.cycle() != kHelloCycle) throw BenchError("dds ping: first sample is not a hello");
   empty_wakeups = 0;
 
   std::vector<std::int64_t> samples;
@@ -819,7 +833,6 @@ int run_dds_ping(const Config& cfg) {
     ListenerLoop loop(pong_in.get(), [&] {
       while (pong_in.take(command)) {
         const std::int64_t t1 = monotonic_ns();
-        if (command.cycle() == kHelloCycle) continue;
         const std::uint64_t i = next.load(std::memory_order_relaxed);
         if (command.cycle() != i || command.source_stamp_ns() != t0) {
           throw BenchError("dds ping: answer for cycle " + std::to_string(command.cycle()) +
@@ -840,13 +853,11 @@ int run_dds_ping(const Config& cfg) {
     state.cycle(i);
     state.stamp_ns(t0);
     if (!ping_out.write(state)) throw BenchError("dds ping: write failed");
-    do {
-      if (!take_before(pong_in, input, command, t0 + kRoundTripTimeoutNs, empty_wakeups)) {
-        throw BenchError("dds ping: no answer to ping " + std::to_string(i) + " within " +
-                         std::to_string(kRoundTripTimeoutNs / 1'000'000'000) +
-                         " s (pong process lost?)");
-      }
-    } while (command.cycle() == kHelloCycle);  // repeats still queued from the handshake
+    if (!take_before(pong_in, input, command, t0 + kRoundTripTimeoutNs, empty_wakeups)) {
+      throw BenchError("dds ping: no answer to ping " + std::to_string(i) + " within " +
+                       std::to_string(kRoundTripTimeoutNs / 1'000'000'000) +
+                       " s (pong process lost?)");
+    }
     const std::int64_t t1 = monotonic_ns();
     if (command.cycle() != i || command.source_stamp_ns() != t0) {
       throw BenchError("dds ping: answer for cycle " + std::to_string(command.cycle()) +

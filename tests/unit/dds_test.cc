@@ -7,7 +7,10 @@
 
 #include "components/launcher/process_group.h"
 #include "components/runtime/clock.h"
+#include "components/runtime/async_writer.h"
 #include "components/runtime/dds.h"
+#include "components/runtime/inbox.h"
+#include "tests/support/alloc_counter.h"
 
 using namespace skinwbc;
 using namespace std::chrono_literals;
@@ -84,6 +87,58 @@ TEST_F(DdsTest, MissingProfileIsAClearError) {
   } catch (const runtime::DdsError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/profile.xml"), std::string::npos);
   }
+}
+
+}  // namespace
+
+namespace {
+
+// What a hard cycle calls must not allocate once warmed up. Fast DDS 2.9.1's
+// own synchronous DataWriter::write() does (11 allocations per call here,
+// in StatefulWriter's delivery path), so the sim's loop never calls it: it
+// hands states to an AsyncWriter and takes commands from an Inbox. Those two
+// calls, and Reader::take / InputWait::wait, must stay allocation-free.
+TEST_F(DdsTest, HardCyclePathDoesNotAllocateOnTheCallingThread) {
+  runtime::Participant a("a", 45, runtime::default_profile_path());
+  runtime::Participant b("b", 45, runtime::default_profile_path());
+  runtime::AsyncWriter<msg::JointState> state_out(a, "js", runtime::qos::kControl);
+  runtime::Reader<msg::JointState> state_in(b, "js", runtime::qos::kControl);
+  runtime::Writer<msg::TorqueCommand> cmd_out(b, "cmd", runtime::qos::kControl);
+  runtime::Inbox<msg::TorqueCommand> cmd_in(a, "cmd", runtime::qos::kControl);
+  ASSERT_TRUE(state_in.wait_matched(1, 20s));
+  ASSERT_TRUE(cmd_out.wait_matched(1, 20s));
+  runtime::dds::GuardCondition guard;
+  runtime::InputWait wait(guard);
+  wait.attach(state_in);
+  msg::JointState st{}, st_got{};
+  msg::TorqueCommand cmd{}, cmd_got{};
+  std::int64_t arrival = 0;
+  std::size_t hard_loop = 0, reader_side = 0;
+  auto cycle = [&](std::uint64_t k, bool count) {
+    st.cycle(k);
+    {  // the sim's side: publish a state, wait for and take the command
+      test::AllocationGuard g;
+      state_out.write(st);
+      if (count) hard_loop += g.count();
+    }
+    {
+      test::AllocationGuard g;
+      while (!state_in.take(st_got)) wait.wait(1s);
+      if (count) reader_side += g.count();
+    }
+    cmd.cycle(st_got.cycle());
+    cmd_out.write(cmd);  // the peer's synchronous write may allocate
+    test::AllocationGuard g;
+    while (!cmd_in.take(cmd_got, arrival)) {
+      cmd_in.wait_until(runtime::monotonic_ns() + 1'000'000'000);
+    }
+    if (count) hard_loop += g.count();
+    EXPECT_EQ(cmd_got.cycle(), k);
+  };
+  for (std::uint64_t k = 0; k < 200; ++k) cycle(k, false);
+  for (std::uint64_t k = 200; k < 1200; ++k) cycle(k, true);
+  EXPECT_EQ(hard_loop, 0u) << "AsyncWriter::write / Inbox::take allocated";
+  EXPECT_EQ(reader_side, 0u) << "Reader::take / InputWait::wait allocated";
 }
 
 }  // namespace
