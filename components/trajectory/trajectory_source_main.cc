@@ -12,6 +12,7 @@
 /// a reader that matched late or overflowed is always recovered.
 #include <cmath>
 
+#include "components/runtime/async_writer.h"
 #include "components/runtime/clock.h"
 #include "components/runtime/node.h"
 #include "components/trajectory/periodic_trajectory.h"
@@ -32,8 +33,9 @@ int main(int argc, char** argv) {
     const double dt = p.get_double("dt", 0.001, 1e-5, 0.1);  // must equal the sim's dt
     auto state_in = node.reader<msg::JointState>(p.get_string("state_topic", "joint_state"),
                                                  runtime::qos::kControl);
-    auto ref_out = node.writer<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
-                                                     runtime::qos::kControl);
+    // Fast DDS's write allocates; the loop thread hands the sample over.
+    auto ref_out = std::make_unique<runtime::AsyncWriter<msg::ReferenceSample>>(
+        node.participant(), p.get_string("reference_topic", "reference"), runtime::qos::kControl);
     p.finish();
     const trajectory::PeriodicTrajectory traj(tp);
 

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "components/control/joint_pd.h"
+#include "components/runtime/async_writer.h"
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
@@ -74,10 +75,11 @@ int main(int argc, char** argv) {
                                                  runtime::qos::kControl);
     auto ref_in = node.reader<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
                                                     runtime::qos::kControl);
-    auto cmd_out = node.writer<msg::TorqueCommand>(p.get_string("command_topic", "torque_command"),
-                                                   runtime::qos::kControl);
-    auto report_out = node.writer<msg::TrackingReport>(p.get_string("tracking_topic", "tracking"),
-                                                       runtime::qos::kStatus);
+    // Fast DDS's write allocates; the control thread hands the command over.
+    auto cmd_out = std::make_unique<runtime::AsyncWriter<msg::TorqueCommand>>(
+        node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
+    auto report_out = std::make_unique<runtime::AsyncWriter<msg::TrackingReport, 4>>(
+        node.participant(), p.get_string("tracking_topic", "tracking"), runtime::qos::kStatus);
     p.finish();
     const control::JointPd pd(kp, kd);
     control::TrackingStats stats(n);
