@@ -10,15 +10,18 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin=${1:-build}/bin
-summary() { grep -E "^sim '" | tail -1; }
+summary() { grep -E "^sim '.*steps/s" | tail -1; }
 
 echo "== lock-step (deploy/arm_pd.xml, 10 s of sim time) =="
 lock=$("$bin/skinwbc_launch" --graph deploy/arm_pd.xml --domain 120 | summary)
 echo "$lock"
 echo
 echo "== real-time 1 kHz (deploy/arm_pd_realtime.xml, 60 s) =="
-rt=$("$bin/skinwbc_launch" --graph deploy/arm_pd_realtime.xml --domain 121 | summary)
+rt_out=$("$bin/skinwbc_launch" --graph deploy/arm_pd_realtime.xml --domain 121)
+rt=$(summary <<<"$rt_out")
+why=$(grep -E "^sim '.*missed cycles:" <<<"$rt_out" | tail -1)
 echo "$rt"
+echo "$why"
 echo
 rate=$(sed -E 's/.*\(([0-9]+) steps\/s\).*/\1/' <<<"$lock")
 missed=$(sed -E 's/.* ([0-9]+) missed cycles.*/\1/' <<<"$rt")
@@ -30,3 +33,4 @@ printf '%-44s %s\n' "lock-step loop rate (steps/s):" "$rate"
 printf '%-44s %s of 60000\n' "real-time 1 kHz missed cycles:" "$missed"
 printf '%-44s %s\n' "real-time late commands:" "$late"
 printf '%-44s p50 %s us, p99 %s us, max %s us\n' "real-time sensor-to-command latency:" "$p50" "$p99" "$max"
+printf '%-44s %s\n' "real-time tick wake-up lateness:" "$(sed -E 's/.*lateness //' <<<"$why")"

@@ -14,8 +14,8 @@
 ///            its own InputWait, takes the answer and records now - stamp. Both
 ///            use the project's runtime (runtime::Participant, Writer, Reader)
 ///            with the runtime::qos::kControl profiles of the shipped profile
-///            file (runtime::default_profile_path(): data sharing + SHM + UDP
-///            on 127.0.0.1), i.e. exactly the path a control-loop sample takes.
+///            file (runtime::default_profile_path(), or $SKINWBC_DDS_PROFILE
+///            to try another), i.e. the path a control-loop sample takes.
 ///   - pipe:  two pipes, A writes an 8-byte sequence number, B reads it and
 ///            writes it back, A reads it.
 ///   - futex: one 32-bit word in a MAP_SHARED | MAP_ANONYMOUS page; A and B
@@ -589,19 +589,21 @@ void require_matched(bool writer_matched, bool reader_matched, int domain,
 
 // Start-up handshake. Matching is only known per side: A's writer reports
 // B's reader matched well before B's reader has matched A's writer (measured
-// ~70 ms earlier with both processes on one CPU), and a VOLATILE data-sharing
-// reader that matches late starts at the writer's current position, so a
-// ping written in that window is lost for good, reliability notwithstanding.
+// ~70 ms earlier with both processes on one CPU). With data sharing on, a
+// ping written in that window never arrived, reliability notwithstanding (a
+// VOLATILE data-sharing reader that matches late starts at the writer's
+// current position); every same-core run hung on its first ping.
 // So B, once both of ITS endpoints matched, publishes one "ready" sample on
 // kReadyTopic with the kStatus QoS (TRANSIENT_LOCAL: A gets it whenever A's
 // reader matches), and A sends its first ping only after reading it, i.e.
 // once all four endpoint pairs are known matched. No sleeping: every step
 // waits on a DDS condition.
 //
-// Not a repeated hello on the control topic itself: that was tried, and when
-// A's reader matched while B kept writing hellos, A's reader was sometimes
-// left with samples it counted as unread but would not return from take()
-// (1 run in ~15, unread count 6, for 5 s) -- B's answers then never arrived.
+// Not a hello repeated on the control topic itself until A answers: that was
+// tried, and (with data sharing off) when A's reader matched while B kept
+// writing hellos, A's reader was sometimes left with samples it counted as
+// unread but would not return from take() (about 1 run in 15: unread count
+// 6, nothing taken for 5 s), so B's answers never arrived.
 
 // Listener variant (--dds-listener, informational): each process answers
 // inside DataReaderListener::on_data_available, i.e. on the Fast DDS thread
