@@ -1,0 +1,53 @@
+#include "components/runtime/cycle_buffer.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/support/alloc_counter.h"
+
+using skinwbc::runtime::CycleBuffer;
+
+namespace {
+
+struct Sample {
+  std::uint64_t c = 0;
+  double value = 0;
+  std::uint64_t cycle() const { return c; }
+};
+
+TEST(CycleBuffer, FindsExactCycleAndNewestUpTo) {
+  CycleBuffer<Sample, 4> b;
+  EXPECT_TRUE(b.empty());
+  EXPECT_EQ(b.find(0), nullptr);
+  b.store({10, 1.0});
+  b.store({11, 2.0});
+  b.store({13, 4.0});  // a preview two cycles ahead, 12 missing
+  ASSERT_NE(b.find(11), nullptr);
+  EXPECT_EQ(b.find(11)->value, 2.0);
+  EXPECT_EQ(b.find(12), nullptr);
+  ASSERT_NE(b.latest_up_to(12), nullptr);
+  EXPECT_EQ(b.latest_up_to(12)->c, 11u);
+  EXPECT_EQ(b.latest_up_to(9), nullptr);
+}
+
+TEST(CycleBuffer, NewCycleReplacesTheOneInItsSlot) {
+  CycleBuffer<Sample, 4> b;
+  b.store({1, 1.0});
+  b.store({5, 5.0});  // same slot as 1
+  EXPECT_EQ(b.find(1), nullptr);
+  ASSERT_NE(b.find(5), nullptr);
+  EXPECT_EQ(b.find(5)->value, 5.0);
+  b.store({5, 6.0});  // a re-sent cycle overwrites itself
+  EXPECT_EQ(b.find(5)->value, 6.0);
+}
+
+TEST(CycleBuffer, StoreAndFindDoNotAllocate) {
+  CycleBuffer<Sample> b;
+  skinwbc::test::AllocationGuard guard;
+  for (std::uint64_t k = 0; k < 1000; ++k) {
+    b.store({k, 0.0});
+    ASSERT_NE(b.find(k), nullptr);
+  }
+  EXPECT_EQ(guard.count(), 0u);
+}
+
+}  // namespace
