@@ -44,3 +44,4 @@ target_link_libraries(skinwbc_trajectory_source PRIVATE skinwbc_runtime skinwbc_
 add_executable(skinwbc_wbo wbo/wbo_main.cc)
 skinwbc_target_defaults(skinwbc_wbo)
 target_link_libraries(skinwbc_wbo PRIVATE skinwbc_runtime skinwbc_control)
+add_subdirectory(gp)
