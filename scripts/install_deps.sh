@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libfastrtps-dev libfastcdr-dev fastddsgen   # Fast DDS 2.9 and its IDL generator
   libsimbody-dev                              # the robot emulator's physics
-  libeigen3-dev libtinyxml2-dev libcli11-dev liblbfgspp-dev
+  libeigen3-dev libtinyxml2-dev libcli11-dev liblbfgspp-dev libsvm-dev
   libgtest-dev libbenchmark-dev
   procps iproute2                             # pgrep in tests; netns for multi-host tests
 )

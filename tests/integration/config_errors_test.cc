@@ -58,7 +58,11 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"skinwbc_trajectory_source",
              "<component name=\"c\" executable=\"skinwbc_trajectory_source\">\n"
              "  <param name=\"center\" value=\"0 0 0 0\"\n</component>",
-             "malformed XML", 3}));
+             "malformed XML", 3},
+        Case{"skinwbc_wbo",
+             "<component name=\"c\" executable=\"skinwbc_wbo\">\n"
+             "  <param name=\"cpus\" value=\"0,x\"/>\n</component>",
+             "parameter 'cpus': expected CPU numbers", 3}));
 
 TEST(ConfigErrors, MissingGraphFile) {
   std::string out;
