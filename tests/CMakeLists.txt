@@ -21,6 +21,7 @@ skinwbc_unit_test(dds_test skinwbc_launcher)
 skinwbc_unit_test(cycle_buffer_test skinwbc_runtime)
 skinwbc_unit_test(gp_test skinwbc_gp)
 skinwbc_unit_test(sensor_filters_test skinwbc_sensors)
+skinwbc_unit_test(gating_test skinwbc_gating)
 skinwbc_unit_test(arm_hardware_test skinwbc_arm_hardware)
 skinwbc_unit_test(arm_model_test skinwbc_arm_model)
 
