@@ -47,3 +47,12 @@ target_link_libraries(skinwbc_wbo PRIVATE skinwbc_runtime skinwbc_control)
 add_subdirectory(gp)
 add_subdirectory(sensors)
 add_subdirectory(gating)
+
+# -- sensor readers (Calandra: skin and F/T pre-processing) -------------------
+add_executable(skinwbc_skin_reader readers/skin_reader_main.cc)
+skinwbc_target_defaults(skinwbc_skin_reader)
+target_link_libraries(skinwbc_skin_reader PRIVATE skinwbc_runtime skinwbc_sensors)
+
+add_executable(skinwbc_ft_reader readers/ft_reader_main.cc)
+skinwbc_target_defaults(skinwbc_ft_reader)
+target_link_libraries(skinwbc_ft_reader PRIVATE skinwbc_runtime skinwbc_sensors)

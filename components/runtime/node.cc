@@ -117,6 +117,11 @@ bool Node::wait_for_peers() {
   }
 }
 
+void Node::set_flags(unsigned flags) {
+  if (flags != flags_) status_.flags_changed_ns(monotonic_ns());
+  flags_ = flags;
+}
+
 void Node::set_state(LifecycleState s) {
   state_ = s;
   publish_status();

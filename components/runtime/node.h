@@ -83,7 +83,9 @@ class Node {
 
   void set_state(LifecycleState s);
   LifecycleState state() const { return state_; }
-  void set_flags(unsigned flags) { flags_ = flags; }
+  /// Set the status flags; a change is stamped (flags_changed_ns) so an
+  /// observer can tell when it happened however late it hears of it.
+  void set_flags(unsigned flags);
   unsigned flags() const { return flags_; }
 
   /// Record one served cycle: its index and sim time, the compute time, and

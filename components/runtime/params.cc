@@ -259,6 +259,10 @@ void ParamSet::reject(const std::string& name, const std::string& expected) cons
                     name + "': expected " + expected);
 }
 
+void ParamSet::reject_component(const std::string& what) const {
+  throw ConfigError(where(file_, spec_.line) + "component '" + spec_.name + "': " + what);
+}
+
 void ParamSet::finish() const {
   for (const auto& e : spec_.params) {
     if (!e.used) {

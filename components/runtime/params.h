@@ -85,6 +85,10 @@ class ParamSet {
   /// found wrong by a check of its own (file:line, field, expected vs got).
   [[noreturn]] void reject(const std::string& name, const std::string& expected) const;
 
+  /// Throw a ConfigError about the component as a whole (parameters that
+  /// are fine alone but not together), at the component's line.
+  [[noreturn]] void reject_component(const std::string& what) const;
+
   /// Throws ConfigError naming every parameter that no get_*() asked for.
   void finish() const;
 

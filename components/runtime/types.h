@@ -31,6 +31,9 @@ SKINWBC_MSG_TRAITS(SkinFrame);
 SKINWBC_MSG_TRAITS(Wrench);
 SKINWBC_MSG_TRAITS(ComponentStatus);
 SKINWBC_MSG_TRAITS(TrackingReport);
+SKINWBC_MSG_TRAITS(SkinActivation);
+SKINWBC_MSG_TRAITS(ExpertActivation);
+SKINWBC_MSG_TRAITS(ContactTorque);
 
 #undef SKINWBC_MSG_TRAITS
 

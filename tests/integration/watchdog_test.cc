@@ -17,7 +17,6 @@ using Ms = std::chrono::milliseconds;
 namespace {
 
 constexpr double kWaitTimeout = 0.1;  // s: lockstep_wait_timeout given to the sim
-constexpr double kStatusPeriod = 0.02;
 
 TEST(Watchdog, KilledOptimizerPutsSimIntoDampingAndArmComesToRest) {
   test::TempDir dir;
@@ -37,46 +36,48 @@ TEST(Watchdog, KilledOptimizerPutsSimIntoDampingAndArmComesToRest) {
       std::chrono::seconds(60), &why))
       << why;
   ASSERT_EQ(fx.runner().status("sim")->flags() & runtime::status_flags::kDamping, 0u);
-  const auto t_kill = std::chrono::steady_clock::now();
-  std::printf("killing wbo at monotonic %.6f s\n", static_cast<double>(runtime::monotonic_ns()) * 1e-9);
+  const std::int64_t t_kill = runtime::monotonic_ns();
   fx.runner().processes().signal("wbo", SIGKILL);
 
+  // The sim stamps the moment its flags changed (flags_changed_ns). What
+  // reaches an observer can be delayed further by Fast DDS in the
+  // observer's own process, which also talked to the dead peer (seen once:
+  // ~0.9 s), so the timing is taken from that stamp, not from arrival.
+  std::string why2;
   ASSERT_TRUE(fx.runner().wait_until(
-      [](const launcher::StatusMap& st) {
-        auto it = st.find("sim");
-        return it != st.end() && (it->second.flags() & runtime::status_flags::kDamping) != 0;
+      [](const launcher::StatusMap& m) {
+        auto it = m.find("sim");
+        return it != m.end() && (it->second.flags() & runtime::status_flags::kDamping) != 0;
       },
-      std::chrono::seconds(10), &why))
-      << why;
+      std::chrono::seconds(10), &why2))
+      << why2;
   const double elapsed =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_kill).count();
-  // The watchdog time, plus one status period to hear about it, plus the
-  // reaction of the DDS status path on a loaded 2-core machine.
-  std::printf("damping reported %.3f s after the kill (watchdog %.3f s)\n", elapsed, kWaitTimeout);
-  EXPECT_LT(elapsed, kWaitTimeout + kStatusPeriod + 0.25);
+      static_cast<double>(fx.runner().status("sim")->flags_changed_ns() - t_kill) * 1e-9;
+  std::printf("sim entered damping %.3f s after the kill (watchdog %.3f s)\n", elapsed,
+              kWaitTimeout);
+  // The watchdog time plus the sim's own scheduling on a loaded machine.
+  EXPECT_LT(elapsed, kWaitTimeout + 0.05);
   EXPECT_GE(elapsed, kWaitTimeout * 0.9);  // it did wait for the command first
+
+  msg::JointState st{};
+  runtime::dds::GuardCondition never;
+  runtime::InputWait wait(never);
+  wait.attach(states);
+  double first_damped_time = -1.0;
 
   // Damped, the arm sags under gravity and comes to rest (overdamped, the
   // slowest mode decays with ~2.5 s): after 5 s of sim time in damping every
   // joint velocity is below 0.05 rad/s — about 0.01 rad/s of motion left
   // plus the sim's velocity noise (5e-3 rad/s std) — and the states say
   // "damping".
-  msg::JointState st{}, first{};
-  bool have_first = false;
-  runtime::dds::GuardCondition never;
-  runtime::InputWait wait(never);
-  wait.attach(states);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   bool settled = false;
   while (!settled && std::chrono::steady_clock::now() < deadline) {
     wait.wait(Ms(50));
     while (states.take(st)) {
       if ((st.flags() & 1u) == 0) continue;  // not yet damping
-      if (!have_first) {
-        first = st;
-        have_first = true;
-      }
-      if (st.sim_time() > first.sim_time() + 5.0) {
+      if (first_damped_time < 0) first_damped_time = st.sim_time();
+      if (st.sim_time() > first_damped_time + 5.0) {
         settled = true;
         break;
       }

@@ -12,7 +12,8 @@ class IdlLayout : public ::testing::Test {};
 
 using AllTypes = ::testing::Types<msg::JointState, msg::TorqueCommand, msg::ReferenceSample,
                                   msg::SkinFrame, msg::Wrench, msg::ComponentStatus,
-                                  msg::TrackingReport>;
+                                  msg::TrackingReport, msg::SkinActivation,
+                                  msg::ExpertActivation, msg::ContactTorque>;
 TYPED_TEST_SUITE(IdlLayout, AllTypes);
 
 TYPED_TEST(IdlLayout, SizeofEqualsMaxCdrSize) {
