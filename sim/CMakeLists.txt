@@ -21,3 +21,7 @@ target_compile_options(skinwbc_arm_hardware PRIVATE ${SKINWBC_WARNINGS})
 add_executable(skinwbc_sim sim_main.cc)
 target_link_libraries(skinwbc_sim PRIVATE skinwbc_runtime skinwbc_arm_hardware)
 target_compile_options(skinwbc_sim PRIVATE ${SKINWBC_WARNINGS})
+
+add_library(skinwbc_arm_sensors STATIC obstacle.cc ft_sensor.cc skin_model.cc)
+target_link_libraries(skinwbc_arm_sensors PUBLIC skinwbc_arm_model)
+target_compile_options(skinwbc_arm_sensors PRIVATE ${SKINWBC_WARNINGS})

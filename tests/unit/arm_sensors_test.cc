@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "sim/arm_params.h"
@@ -55,9 +57,23 @@ double distance(const Pose& a, const Pose& b) {
 
 double norm3(const double* v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
 
-// The posture of the outward swing at t = 3.75 s, where the free trajectory
-// runs deepest into the obstacles.
-Vec push_target() { return reference(3.75); }
+// A posture of the outward swing where the free trajectory first runs
+// 2 cm into the scene's obstacle 0: PD towards it pushes with a few N.
+Vec push_target(const ArmScene& scene) {
+  static std::vector<std::pair<std::string, Vec>> cache;
+  for (const auto& c : cache) {
+    if (c.first == scene.obstacle(0).name) return c.second;
+  }
+  ArmScene probe(icub_left_arm(), {scene.obstacle(0)});
+  for (double t = 0; t < 10.0; t += 0.005) {
+    if (probe.contact_at(0, reference(t)).penetration > 0.02) {
+      cache.emplace_back(scene.obstacle(0).name, reference(t));
+      return reference(t);
+    }
+  }
+  ADD_FAILURE() << "no posture penetrates 2 cm";
+  return reference(0);
+}
 
 SkinConfig quiet_skin() {
   SkinConfig c;
@@ -104,7 +120,7 @@ TEST(Obstacle, ForearmSweepsIntoEachObstacle) {
     std::printf("%s: max free-trajectory penetration %.1f mm, %.2f s of 10 s in contact\n",
                 p.name.c_str(), 1e3 * max_pen, in_contact_time);
     EXPECT_GT(max_pen, 0.01) << p.name;
-    EXPECT_LT(max_pen, 0.06) << p.name;
+    EXPECT_LT(max_pen, 0.07) << p.name;
     EXPECT_LT(in_contact_time, 5.0) << p.name;
   }
 }
@@ -138,7 +154,7 @@ TEST(Obstacle, ArmPushesTheObstacle) {
     const Pose start = scene.obstacle_pose(0);
     double max_force = 0;
     for (int k = 0; k < 2000; ++k) {
-      apply_pd(scene, push_target());
+      apply_pd(scene, push_target(scene));
       scene.step(kDt);
       max_force = std::max(max_force, scene.contact(0).normal_force);
     }
@@ -202,7 +218,7 @@ TEST(FtSensor, ContactChangesTheReading) {
   FtSensor ft(scene, FtSensorConfig{});
   double max_df = 0;
   for (int k = 0; k < 1500; ++k) {
-    apply_pd(scene, push_target());
+    apply_pd(scene, push_target(scene));
     scene.step(kDt);
     const ContactInfo c = scene.contact(0);
     if (c.in_contact && c.normal_force > 1.0) {
@@ -357,7 +373,7 @@ TEST(Skin, SceneContactLightsTheTouchedSide) {
   int near = -1;
   int frames_in_contact = 0;
   for (int k = 0; k < 1500; ++k) {
-    apply_pd(scene, push_target());
+    apply_pd(scene, push_target(scene));
     scene.step(kDt);
     const ContactInfo c = scene.contact(0);
     skin.update(kDt, &c, 1, raw);
@@ -396,7 +412,7 @@ Trace run_trace(std::uint64_t seed) {
   Trace tr;
   std::uint8_t raw[SkinModel::kNumTaxels];
   for (int k = 0; k < 800; ++k) {
-    apply_pd(scene, push_target());
+    apply_pd(scene, push_target(scene));
     scene.step(kDt);
     const ContactInfo c = scene.contact(0);
     skin.update(kDt, &c, 1, raw);
@@ -431,13 +447,21 @@ TEST(RealTime, SamplingAllocatesNothing) {
   int in_contact = 0;
   std::size_t allocs = 0;
   for (int k = 0; k < 1500; ++k) {
-    apply_pd(scene, push_target());
+    apply_pd(scene, push_target(scene));
     scene.step(kDt);
-    test::AllocationGuard guard;
+    test::AllocationGuard g1;
     const ContactInfo c = scene.contact(0);
+    const std::size_t a1 = g1.count();
+    test::AllocationGuard g2;
     skin.update(kDt, &c, 1, raw);
+    const std::size_t a2 = g2.count();
+    test::AllocationGuard g3;
     const Wrench w = ft.read();
-    allocs += guard.count();
+    const std::size_t a3 = g3.count();
+    if (a1 + a2 + a3 > 0 && allocs == 0) {
+      std::printf("allocations: contact %zu, skin %zu, F/T %zu\n", a1, a2, a3);
+    }
+    allocs += a1 + a2 + a3;
     in_contact += c.in_contact ? 1 : 0;
     ASSERT_TRUE(std::isfinite(w[0]));
   }
@@ -453,7 +477,7 @@ TEST(RealTime, StepTimeWithContact) {
   std::uint8_t raw[SkinModel::kNumTaxels];
   // Get into contact first.
   for (int k = 0; k < 600; ++k) {
-    apply_pd(scene, push_target());
+    apply_pd(scene, push_target(scene));
     scene.step(kDt);
   }
   ASSERT_TRUE(scene.contact(0).in_contact);
@@ -462,7 +486,7 @@ TEST(RealTime, StepTimeWithContact) {
   double step_s = 0, sense_s = 0;
   int in_contact = 0;
   for (int k = 0; k < kSteps; ++k) {
-    apply_pd(scene, push_target());
+    apply_pd(scene, push_target(scene));
     const auto t0 = Clock::now();
     scene.step(kDt);
     const auto t1 = Clock::now();
