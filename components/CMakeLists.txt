@@ -56,3 +56,7 @@ target_link_libraries(skinwbc_skin_reader PRIVATE skinwbc_runtime skinwbc_sensor
 add_executable(skinwbc_ft_reader readers/ft_reader_main.cc)
 skinwbc_target_defaults(skinwbc_ft_reader)
 target_link_libraries(skinwbc_ft_reader PRIVATE skinwbc_runtime skinwbc_sensors)
+
+add_executable(skinwbc_gating_classifier gating/gating_main.cc)
+skinwbc_target_defaults(skinwbc_gating_classifier)
+target_link_libraries(skinwbc_gating_classifier PRIVATE skinwbc_runtime skinwbc_gating)

@@ -39,7 +39,7 @@ function(skinwbc_integration_test name)
   target_compile_options(${name} PRIVATE ${SKINWBC_WARNINGS})
   target_link_libraries(${name} PRIVATE skinwbc_integration_harness ${ARGN} GTest::gtest_main)
   add_dependencies(${name} skinwbc_sim skinwbc_wbo skinwbc_trajectory_source skinwbc_launch
-    skinwbc_skin_reader skinwbc_ft_reader)
+    skinwbc_skin_reader skinwbc_ft_reader skinwbc_gating_classifier)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 600)
 endfunction()

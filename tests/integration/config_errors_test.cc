@@ -62,7 +62,26 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"skinwbc_wbo",
              "<component name=\"c\" executable=\"skinwbc_wbo\">\n"
              "  <param name=\"cpus\" value=\"0,x\"/>\n</component>",
-             "parameter 'cpus': expected CPU numbers", 3}));
+             "parameter 'cpus': expected CPU numbers", 3},
+        Case{"skinwbc_gating_classifier",
+             "<component name=\"c\" executable=\"skinwbc_gating_classifier\">\n"
+             "  <param name=\"mode\" value=\"svm\"/>\n</component>",
+             "mode 'svm' needs parameter 'model'", 2},
+        Case{"skinwbc_gating_classifier",
+             "<component name=\"c\" executable=\"skinwbc_gating_classifier\">\n"
+             "  <param name=\"mode\" value=\"svm\"/>\n"
+             "  <param name=\"model\" value=\"/nonexistent/gating.model\"/>\n</component>",
+             "/nonexistent/gating.model", 4},
+        Case{"skinwbc_gating_classifier",
+             "<component name=\"c\" executable=\"skinwbc_gating_classifier\">\n"
+             "  <param name=\"n_experts\" value=\"2\"/>\n"
+             "  <param name=\"on_threshold\" value=\"1 1\"/>\n"
+             "  <param name=\"off_threshold\" value=\"2 0.5\"/>\n</component>",
+             "parameter 'off_threshold': expected values <= on_threshold", 5},
+        Case{"skinwbc_ft_reader",
+             "<component name=\"c\" executable=\"skinwbc_ft_reader\">\n"
+             "  <param name=\"cutoff\" value=\"600\"/>\n</component>",
+             "cutoff", 2}));
 
 TEST(ConfigErrors, MissingGraphFile) {
   std::string out;

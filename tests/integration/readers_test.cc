@@ -37,6 +37,17 @@ class Readers : public ::testing::Test {
     <param name="min_persistence" value="3"/>
     <param name="status_period" value="0.01"/>
   </component>
+  <component name="gating" executable="skinwbc_gating_classifier">
+    <param name="mode" value="threshold"/>
+    <param name="n_regions" value="4"/>
+    <param name="n_experts" value="2"/>
+    <param name="expert_region" value="1 3"/>
+    <param name="on_threshold" value="2 2"/>
+    <param name="off_threshold" value="1 1"/>
+    <param name="min_on_frames" value="3"/>
+    <param name="min_off_frames" value="2"/>
+    <param name="status_period" value="0.01"/>
+  </component>
   <component name="ft_reader" executable="skinwbc_ft_reader">
     <param name="tare_samples" value="5"/>
     <param name="cutoff" value="50"/>
@@ -152,6 +163,56 @@ TEST_F(Readers, FtReaderTaresFiltersAndRejectsNaN) {
   ASSERT_TRUE(fx.runner().wait_until(
       [](const launcher::StatusMap& st) {
         auto it = st.find("ft_reader");
+        return it != st.end() && it->second.rejected_inputs() == 1;
+      },
+      std::chrono::seconds(10), &why))
+      << why;
+}
+
+TEST_F(Readers, GatingJoinsSkinAndWrenchByCycleAndSwitchesWithHysteresis) {
+  test::GraphFixture fx(graph_, 40, {"gating"});
+  runtime::Writer<msg::SkinActivation> skin(fx.participant(), "skin", runtime::qos::kControl);
+  runtime::Writer<msg::Wrench> ft(fx.participant(), "ft", runtime::qos::kControl);
+  runtime::Reader<msg::ExpertActivation> out(fx.participant(), "experts", runtime::qos::kControl);
+  ASSERT_TRUE(skin.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(ft.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(out.wait_matched(1, std::chrono::seconds(30)));
+  fx.runner().wait_active(std::chrono::seconds(60));
+
+  msg::SkinActivation s{};
+  msg::Wrench w{};
+  msg::ExpertActivation e{};
+  s.n_taxels(kTaxels);
+  // Region 1 is taxels 96..191 (4 equal bands of 384).
+  auto step = [&](std::uint64_t k, float press) {
+    for (int i = 96; i < 106; ++i) s.activation()[i] = press;
+    s.cycle(k);
+    w.cycle(k);
+    skin.write(s);  // the skin comes first: the gating waits for the wrench
+    ft.write(w);
+    EXPECT_TRUE(wait_take(out, e, Ms(10000))) << "cycle " << k;
+    EXPECT_EQ(e.cycle(), k);
+    EXPECT_EQ(e.n_experts(), 2u);
+    return e.mask();
+  };
+  EXPECT_EQ(step(0, 0.0f), 0u);
+  EXPECT_EQ(step(1, 0.5f), 0u);  // sum 5 > 2: on-run 1
+  EXPECT_EQ(step(2, 0.5f), 0u);  // on-run 2
+  EXPECT_EQ(step(3, 0.5f), 1u);  // on-run 3: expert 0 (region 1) on
+  EXPECT_EQ(step(4, 0.15f), 1u); // sum 1.5 in [off, on]: holds
+  EXPECT_EQ(step(5, 0.0f), 1u);  // off-run 1
+  EXPECT_EQ(step(6, 0.0f), 0u);  // off-run 2: off
+
+  // Wrong length: rejected, counted, no output for that cycle.
+  s.n_taxels(kTaxels - 4);
+  s.cycle(7);
+  skin.write(s);
+  s.n_taxels(kTaxels);
+  EXPECT_EQ(step(8, 0.0f), 0u);
+  std::string why;
+  ASSERT_TRUE(fx.runner().wait_until(
+      [](const launcher::StatusMap& st) {
+        auto it = st.find("gating");
         return it != st.end() && it->second.rejected_inputs() == 1;
       },
       std::chrono::seconds(10), &why))

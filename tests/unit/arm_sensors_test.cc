@@ -367,7 +367,12 @@ TEST(Skin, ContactRisesWithTheLagNearAndNotFar) {
 
 // The real scene's contact shows up on the skin where the forearm touches.
 TEST(Skin, SceneContactLightsTheTouchedSide) {
-  ArmScene scene(icub_left_arm(), {water_bottle_1l()});
+  // The default bottle meets the forearm near the wrist/hand, beyond the
+  // skinned part; moved 6 cm towards the elbow it meets the skin.
+  ObstacleParams bottle = water_bottle_1l();
+  bottle.name = "water_bottle_1l_mid_forearm";
+  bottle.position_xy[0] += 0.06;
+  ArmScene scene(icub_left_arm(), {bottle});
   SkinModel skin(quiet_skin());
   std::uint8_t raw[SkinModel::kNumTaxels];
   int near = -1;
@@ -387,6 +392,7 @@ TEST(Skin, SceneContactLightsTheTouchedSide) {
   ASSERT_GE(near, 0);
   const int ring = near / SkinModel::kPerRing, k = near % SkinModel::kPerRing;
   const int far = ring * SkinModel::kPerRing + (k + SkinModel::kPerRing / 2) % SkinModel::kPerRing;
+  EXPECT_GT(skin.position(near)[2], 0.02);
   std::printf("contact taxel %d (ring %d): raw %d (baseline %.0f); far %d: raw %d\n", near, ring,
               raw[near], skin.baseline(near), far, raw[far]);
   EXPECT_GT(raw[near], skin.baseline(near) + 20);

@@ -1,0 +1,146 @@
+/// skinwbc_gating_classifier: which contact experts are active, cycle by cycle.
+///
+/// Reads:  skin (SkinActivation), ft (Wrench) — joined by cycle
+/// Writes: experts (ExpertActivation) — bit j set when expert j is active,
+///         with the skin sample's cycle and sim time
+///
+/// The gating network of Calandra eq. (6), J = g(q, s, F): features are the
+/// per-region sum and max of the cleaned skin (taxel i belongs to region
+/// ⌊i R / N⌋, i.e. R equal bands of the patch) and |F|, |T|. `mode` picks
+/// the implementation, swappable between runs:
+///   threshold — expert j watches region expert_region[j]: on after
+///               min_on_frames frames with its activation sum above
+///               on_threshold[j], off after min_off_frames below
+///               off_threshold[j];
+///   svm       — a classifier trained with libsvm,
+///               loaded from `model` (a file written by SvmGating::save),
+///               which must have 2R + 2 features.
+/// In `sync = lockstep` a skin sample waits for the wrench of its cycle;
+/// in `sync = latest` it uses the newest wrench up to its cycle.
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "components/gating/gating.h"
+#include "components/runtime/async_writer.h"
+#include "components/runtime/clock.h"
+#include "components/runtime/cycle_buffer.h"
+#include "components/runtime/node.h"
+
+using namespace skinwbc;
+using runtime::monotonic_ns;
+
+int main(int argc, char** argv) {
+  return runtime::run_component(argc, argv, "gating_classifier", [](runtime::Node& node) {
+    auto& p = node.params();
+    const bool svm = p.get_choice("mode", "threshold", {"threshold", "svm"}) == "svm";
+    const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
+    const auto n_taxels = static_cast<std::size_t>(p.get_int("n_taxels", 384, 1, msg::kMaxTaxels));
+    const int n_regions = static_cast<int>(p.get_int("n_regions", 4, 1, 64));
+    gating::GatingFeaturesConfig fc;
+    fc.num_regions = n_regions;
+    fc.region_of_taxel.resize(n_taxels);
+    for (std::size_t i = 0; i < n_taxels; ++i) {
+      fc.region_of_taxel[i] = static_cast<int>(i * static_cast<std::size_t>(n_regions) / n_taxels);
+    }
+    gating::GatingFeatures features(fc);
+
+    std::unique_ptr<gating::GatingClassifier> classifier;
+    if (svm) {
+      const std::string model = p.get_string("model", "");
+      if (model.empty()) p.reject_component("mode 'svm' needs parameter 'model' (a gating model file)");
+      try {
+        classifier = std::make_unique<gating::SvmGating>(gating::SvmGating::load(model, features.size()));
+      } catch (const std::runtime_error& e) {
+        p.reject("model", std::string("a gating model file with ") + std::to_string(features.size()) +
+                              " features (" + e.what() + ")");
+      }
+    } else {
+      const auto n_experts = static_cast<std::size_t>(p.get_int("n_experts", 1, 1, 32));
+      const auto regions = p.get_vector("expert_region", std::vector<double>(n_experts, 0.0), n_experts,
+                                        0, n_regions - 1);
+      const auto on = p.get_vector("on_threshold", std::vector<double>(n_experts, 2.0), n_experts, 0, 1e6);
+      const auto off = p.get_vector("off_threshold", std::vector<double>(n_experts, 1.0), n_experts, 0, 1e6);
+      const int min_on = static_cast<int>(p.get_int("min_on_frames", 20, 1, 100000));
+      const int min_off = static_cast<int>(p.get_int("min_off_frames", 50, 1, 100000));
+      gating::ThresholdGatingConfig tc;
+      tc.num_features = features.size();
+      for (std::size_t j = 0; j < n_experts; ++j) {
+        if (!(regions[j] == std::floor(regions[j]))) p.reject("expert_region", "region indices (integers)");
+        if (off[j] > on[j]) p.reject("off_threshold", "values <= on_threshold, expert by expert");
+        gating::ExpertThreshold e;
+        e.feature_indices = {features.sum_index(static_cast<int>(regions[j]))};
+        e.on_threshold = on[j];
+        e.off_threshold = off[j];
+        e.min_on_frames = min_on;
+        e.min_off_frames = min_off;
+        tc.experts.push_back(e);
+      }
+      classifier = std::make_unique<gating::ThresholdGating>(tc);
+    }
+    auto skin_in = node.reader<msg::SkinActivation>(p.get_string("skin_topic", "skin"), runtime::qos::kControl);
+    auto ft_in = node.reader<msg::Wrench>(p.get_string("ft_topic", "ft"), runtime::qos::kControl);
+    auto out = std::make_unique<runtime::AsyncWriter<msg::ExpertActivation>>(
+        node.participant(), p.get_string("experts_topic", "experts"), runtime::qos::kControl);
+    p.finish();
+
+    node.require(*skin_in, 1, "reader");
+    node.require(*ft_in, 1, "reader");
+    node.require(*out, 1, "writer");
+    if (!node.wait_for_peers()) return;
+    node.set_state(runtime::LifecycleState::kActive);
+
+    runtime::InputWait wait(node.shutdown_guard());
+    wait.attach(*skin_in);
+    wait.attach(*ft_in);
+    runtime::CycleBuffer<msg::Wrench, 16> wrenches;
+    runtime::CycleBuffer<msg::SkinActivation, 4> pending;  // skin waiting for its wrench
+    msg::Wrench w{};
+    msg::SkinActivation s{};
+    msg::ExpertActivation ea{};
+    ea.n_experts(static_cast<std::uint32_t>(classifier->num_experts()));
+    std::vector<double> act(n_taxels, 0.0);
+    bool have_pending = false;
+    std::uint64_t pending_cycle = 0;
+    while (node.ok()) {
+      if (!wait.wait(std::chrono::milliseconds(100))) {
+        node.tick();
+        continue;
+      }
+      while (ft_in->take(w)) wrenches.store(w);
+      while (skin_in->take(s)) {
+        if (s.n_taxels() != n_taxels) {
+          node.count_rejected();
+          continue;
+        }
+        pending.store(s);
+        have_pending = true;
+        pending_cycle = s.cycle();
+      }
+      if (!have_pending) continue;
+      const msg::SkinActivation* sk = pending.find(pending_cycle);
+      const msg::Wrench* wr = wrenches.find(pending_cycle);
+      if (wr == nullptr && !lockstep) wr = wrenches.latest_up_to(pending_cycle);
+      if (sk == nullptr || wr == nullptr) continue;  // wait for the wrench
+      have_pending = false;
+      const auto t0 = monotonic_ns();
+      for (std::size_t i = 0; i < n_taxels; ++i) act[i] = sk->activation()[i];
+      const double f[3] = {wr->force()[0], wr->force()[1], wr->force()[2]};
+      const double t[3] = {wr->torque()[0], wr->torque()[1], wr->torque()[2]};
+      const double* x = nullptr;
+      try {
+        x = features.compute(act.data(), n_taxels, f, t);
+      } catch (const std::invalid_argument&) {  // NaN or wrong size: never passed on
+        node.count_rejected();
+        continue;
+      }
+      ea.mask(classifier->classify(x, features.size()));
+      ea.cycle(sk->cycle());
+      ea.sim_time(sk->sim_time());
+      ea.stamp_ns(monotonic_ns());
+      out->write(ea);
+      const auto t1 = monotonic_ns();
+      node.cycle_done(sk->cycle(), sk->sim_time(), t1 - t0, t1 - sk->stamp_ns());
+    }
+  });
+}
