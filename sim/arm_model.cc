@@ -102,7 +102,7 @@ struct ArmModel::Impl {
   mutable SimTK::Vector scratch_udot{kArmDof, 0.0};
   mutable SimTK::Vector scratch_residual{kArmDof, 0.0};
   mutable SimTK::Matrix scratch_m{kArmDof, kArmDof, 0.0};
-  const SimTK::Vector zero_mobility{kArmDof, 0.0};
+  SimTK::Vector zero_mobility{kArmDof, 0.0};
 
   Impl(const ArmParams& p, const ArmSimOptions& o) : params(p), options(o) {
     validate(params);
@@ -152,6 +152,16 @@ struct ArmModel::Impl {
   void realize_topology() {
     system.realizeTopology();
     initial_state = system.getDefaultState();
+    // Bodies added through the seams (e.g. free obstacles) add mobilities
+    // after the arm's: the arm joints keep u indices 0..3, and every
+    // mobility-sized vector grows to the system's nu.
+    const int nu = initial_state.getNU();
+    tau_vec = SimTK::Vector(nu, 0.0);
+    for (int i = 0; i < kArmDof; ++i) tau_vec[i] = tau[i];
+    scratch_udot = SimTK::Vector(nu, 0.0);
+    scratch_residual = SimTK::Vector(nu, 0.0);
+    zero_mobility = SimTK::Vector(nu, 0.0);
+    scratch_m = SimTK::Matrix(nu, nu, 0.0);
     set_qu(initial_state, params.q0, ArmModel::Vec{});
     system.realize(initial_state, SimTK::Stage::Position);
     scratch = initial_state;
