@@ -15,7 +15,7 @@ target_compile_features(skinwbc_arm_model PUBLIC cxx_std_17)
 
 # -- sim executable (lead) --
 add_library(skinwbc_arm_hardware STATIC arm_hardware.cc)
-target_link_libraries(skinwbc_arm_hardware PUBLIC skinwbc_arm_model)
+target_link_libraries(skinwbc_arm_hardware PUBLIC skinwbc_arm_model skinwbc_arm_sensors)
 target_compile_options(skinwbc_arm_hardware PRIVATE ${SKINWBC_WARNINGS})
 
 add_executable(skinwbc_sim sim_main.cc)

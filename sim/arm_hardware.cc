@@ -13,8 +13,9 @@ void require(bool ok, const std::string& what) {
 }
 }  // namespace
 
-ArmHardware::ArmHardware(const ArmParams& params, const HardwareConfig& config)
-    : model_(params), config_(config), rng_(config.seed) {
+ArmHardware::ArmHardware(const ArmParams& params, const HardwareConfig& config,
+                         const std::vector<ObstacleParams>& obstacles)
+    : scene_(params, obstacles), config_(config), rng_(config.seed) {
   require(config.dt > 0.0 && config.dt <= 0.1, "dt must be in (0, 0.1] s");
   require(config.encoder_noise >= 0.0 && config.velocity_noise >= 0.0 &&
               config.torque_noise >= 0.0,
@@ -51,23 +52,24 @@ CommandVerdict ArmHardware::submit(const double* tau, std::uint32_t n) {
 void ArmHardware::step() {
   if (since_valid_ > config_.watchdog_timeout) damping_ = true;
   if (damping_) {
-    const auto qd = model_.velocity();
+    const auto qd = scene_.arm().velocity();
     for (int j = 0; j < kArmDof; ++j) {
       applied_[j] = std::clamp(-config_.damping[j] * qd[j], -tau_max_[j], tau_max_[j]);
     }
   } else {
     applied_ = command_;
   }
-  model_.set_torque(applied_);
-  model_.step(config_.dt);
+  scene_.arm().set_torque(applied_);
+  scene_.step(config_.dt);
   since_valid_ += config_.dt;
   ++steps_;
 }
 
 void ArmHardware::read(SensorReading& out) {
-  const auto q = model_.position();
-  const auto qd = model_.velocity();
-  const auto tau = model_.joint_torque();
+  const auto& arm = scene_.arm();
+  const auto q = arm.position();
+  const auto qd = arm.velocity();
+  const auto tau = arm.joint_torque();
   for (int j = 0; j < kArmDof; ++j) {
     out.q[j] = q[j] + config_.encoder_noise * normal_(rng_);
     out.qd[j] = qd[j] + config_.velocity_noise * normal_(rng_);

@@ -20,8 +20,11 @@
 #include <cstdint>
 #include <random>
 
+#include <vector>
+
 #include "sim/arm_model.h"
 #include "sim/arm_params.h"
+#include "sim/obstacle.h"
 
 namespace skinwbc::sim {
 
@@ -47,7 +50,8 @@ class ArmHardware {
  public:
   /// Throws std::invalid_argument on a bad config (non-positive dt, negative
   /// noise or damping, non-positive watchdog timeout).
-  ArmHardware(const ArmParams& params, const HardwareConfig& config);
+  ArmHardware(const ArmParams& params, const HardwareConfig& config,
+              const std::vector<ObstacleParams>& obstacles = {});
 
   /// Validate `n` torques and make them the command for the next step().
   CommandVerdict submit(const double* tau, std::uint32_t n);
@@ -61,17 +65,19 @@ class ArmHardware {
   void read(SensorReading& out);
 
   bool damping() const { return damping_; }
-  double time() const { return model_.time(); }
+  double time() const { return scene_.arm().time(); }
   std::uint64_t steps() const { return steps_; }
   std::uint64_t rejected() const { return rejected_; }
   std::uint64_t clamped() const { return clamped_; }
   const std::array<double, kArmDof>& applied_torque() const { return applied_; }
-  const ArmModel& model() const { return model_; }
-  ArmModel& model() { return model_; }
+  const ArmModel& model() const { return scene_.arm(); }
+  ArmModel& model() { return scene_.arm(); }
+  /// The arm with its table and obstacles: what sensor models sample.
+  const ArmScene& scene() const { return scene_; }
   const HardwareConfig& config() const { return config_; }
 
  private:
-  ArmModel model_;
+  ArmScene scene_;
   HardwareConfig config_;
   std::array<double, kArmDof> tau_max_{};
   std::array<double, kArmDof> command_{};

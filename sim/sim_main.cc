@@ -2,6 +2,10 @@
 ///
 /// Reads:  torque_command (TorqueCommand)
 /// Writes: joint_state (JointState) — every cycle, with encoder/torque noise
+///         skin_raw (SkinFrame), ft_raw (Wrench) — every cycle when
+///         `sensors` is true: the forearm skin (384 taxels) and the F/T
+///         sensor in the upper arm, from the Simbody contact with `obstacle`
+///         (docs/SIM_SENSORS.md)
 ///         status (ComponentStatus) — damping / waiting flags, rejected,
 ///         late and missed command counts, sensor-to-command latency
 ///
@@ -24,6 +28,8 @@
 #include "components/runtime/inbox.h"
 #include "components/runtime/node.h"
 #include "sim/arm_hardware.h"
+#include "sim/ft_sensor.h"
+#include "sim/skin_model.h"
 
 using namespace skinwbc;
 using runtime::monotonic_ns;
@@ -39,6 +45,15 @@ struct SimIo {
   msg::JointState st{};
   sim::SensorReading rd{};
   std::uint64_t cycle = 0;
+  sim::SkinModel* skin = nullptr;     // null: no sensors
+  sim::FtSensor* ft = nullptr;
+  runtime::AsyncWriter<msg::SkinFrame>* skin_out = nullptr;
+  runtime::AsyncWriter<msg::Wrench>* ft_out = nullptr;
+  double dt = 0.001;
+  msg::SkinFrame skin_frame{};
+  msg::Wrench wrench{};
+  std::array<sim::ContactInfo, 4> contacts{};
+  std::uint8_t taxels[sim::SkinModel::kNumTaxels] = {};
   std::int64_t last_publish_ns = 0;   // last write, re-sends included
   std::int64_t cycle_start_ns = 0;    // first write of this cycle's state
 
@@ -55,6 +70,29 @@ struct SimIo {
     st.flags(hw.damping() ? kStateDamping : 0u);
     resend();
     cycle_start_ns = last_publish_ns;
+    if (skin != nullptr) publish_sensors();
+  }
+  // The skin and F/T readings of this cycle, from the scene's contact.
+  void publish_sensors() {
+    const auto& scene = hw.scene();
+    const int n = std::min<int>(scene.num_obstacles(), static_cast<int>(contacts.size()));
+    for (int i = 0; i < n; ++i) contacts[static_cast<std::size_t>(i)] = scene.contact(i);
+    skin->update(dt, contacts.data(), n, taxels);
+    skin_frame.cycle(cycle);
+    skin_frame.sim_time(hw.time());
+    skin_frame.n_taxels(sim::SkinModel::kNumTaxels);
+    std::copy(std::begin(taxels), std::end(taxels), skin_frame.taxels().begin());
+    skin_frame.stamp_ns(monotonic_ns());
+    skin_out->write(skin_frame);
+    const auto w = ft->read();
+    for (int i = 0; i < 3; ++i) {
+      wrench.force()[i] = w[static_cast<std::size_t>(i)];
+      wrench.torque()[i] = w[static_cast<std::size_t>(i) + 3];
+    }
+    wrench.cycle(cycle);
+    wrench.sim_time(hw.time());
+    wrench.stamp_ns(monotonic_ns());
+    ft_out->write(wrench);
   }
   // Same sample again (same noise): a re-send must not change the data.
   void resend() {
@@ -84,6 +122,9 @@ int main(int argc, char** argv) {
   return runtime::run_component(argc, argv, "sim", [](runtime::Node& node) {
     auto& p = node.params();
     p.get_choice("robot", "icub_arm", {"icub_arm"});  // the humanoid is the next robot
+    const std::string obstacle =
+        p.get_choice("obstacle", "none", {"none", "water_bottle_1l", "bin_2l", "bin_1_3l"});
+    const bool sensors = p.get_bool("sensors", false);
     const bool realtime = p.get_choice("mode", "lockstep", {"lockstep", "realtime"}) == "realtime";
     sim::ArmParams arm = sim::icub_left_arm();
     sim::HardwareConfig hc;
@@ -110,8 +151,30 @@ int main(int argc, char** argv) {
         node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
     auto state_out = std::make_unique<runtime::AsyncWriter<msg::JointState>>(
         node.participant(), p.get_string("state_topic", "joint_state"), runtime::qos::kControl);
+    std::unique_ptr<runtime::AsyncWriter<msg::SkinFrame>> skin_out;
+    std::unique_ptr<runtime::AsyncWriter<msg::Wrench>> ft_out;
+    if (sensors) {
+      skin_out = std::make_unique<runtime::AsyncWriter<msg::SkinFrame>>(
+          node.participant(), p.get_string("skin_topic", "skin_raw"), runtime::qos::kControl);
+      ft_out = std::make_unique<runtime::AsyncWriter<msg::Wrench>>(
+          node.participant(), p.get_string("ft_topic", "ft_raw"), runtime::qos::kControl);
+    }
     p.finish();
-    sim::ArmHardware hw(arm, hc);  // throws on bad parameters before anything runs
+    std::vector<sim::ObstacleParams> obstacles;
+    if (obstacle == "water_bottle_1l") obstacles.push_back(sim::water_bottle_1l());
+    if (obstacle == "bin_2l") obstacles.push_back(sim::bin_2l());
+    if (obstacle == "bin_1_3l") obstacles.push_back(sim::bin_1_3l());
+    sim::ArmHardware hw(arm, hc, obstacles);  // throws on bad parameters before anything runs
+    sim::SkinConfig skin_config;
+    skin_config.seed = hc.seed + 1;  // independent streams, one seed to set
+    sim::FtSensorConfig ft_config = sim::icub_ft_sensor_config();
+    ft_config.seed = hc.seed + 2;
+    std::unique_ptr<sim::SkinModel> skin;
+    std::unique_ptr<sim::FtSensor> ft;
+    if (sensors) {
+      skin = std::make_unique<sim::SkinModel>(skin_config);
+      ft = std::make_unique<sim::FtSensor>(hw.scene(), ft_config);
+    }
 
     node.require(*state_out, expect_readers, "writer");
     if (!node.wait_for_peers()) return;
@@ -121,6 +184,11 @@ int main(int argc, char** argv) {
     const auto dt_ns = static_cast<std::int64_t>(std::llround(hc.dt * 1e9));
 
     SimIo io{node, hw, *state_out};
+    io.skin = skin.get();
+    io.ft = ft.get();
+    io.skin_out = skin_out.get();
+    io.ft_out = ft_out.get();
+    io.dt = hc.dt;
     msg::TorqueCommand cmd{}, newest{};
     std::int64_t arrival = 0;
     // A shutdown request wakes the inbox wait at most this late.

@@ -80,13 +80,14 @@ int main(int argc, char** argv) {
     }
     auto skin_in = node.reader<msg::SkinActivation>(p.get_string("skin_topic", "skin"), runtime::qos::kControl);
     auto ft_in = node.reader<msg::Wrench>(p.get_string("ft_topic", "ft"), runtime::qos::kControl);
+    const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 0, 64));
     auto out = std::make_unique<runtime::AsyncWriter<msg::ExpertActivation>>(
         node.participant(), p.get_string("experts_topic", "experts"), runtime::qos::kControl);
     p.finish();
 
     node.require(*skin_in, 1, "reader");
     node.require(*ft_in, 1, "reader");
-    node.require(*out, 1, "writer");
+    node.require(*out, expect_readers, "writer");
     if (!node.wait_for_peers()) return;
     node.set_state(runtime::LifecycleState::kActive);
 
