@@ -51,3 +51,6 @@ skinwbc_integration_test(nan_command_test skinwbc_arm_model)
 skinwbc_integration_test(config_errors_test)
 skinwbc_integration_test(realtime_test)
 skinwbc_integration_test(readers_test)
+skinwbc_integration_test(bottle_graph_test)
+target_compile_definitions(bottle_graph_test PRIVATE
+  SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")
