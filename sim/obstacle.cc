@@ -24,13 +24,15 @@ namespace {
 //    y ≈ −0.32…−0.35, mid-forearm at y ≈ −0.26…−0.29).
 // So the table top goes at z = −0.06 (just under the lowest capsule point)
 // and each obstacle stands outboard of the arm with its inner face at
-// y = kObstacleInnerY, centred at x = kObstacleX under the distal half of the
-// forearm: the free (contact-less) trajectory then runs the capsule 1–5 cm
+// y = kObstacleInnerY, centred at x = kObstacleX under the middle of the
+// forearm, where the skin is (a first placement at x = −0.22, y = −0.30 met
+// the unskinned wrist/hand): the free (contact-less) trajectory then runs the
+// capsule
 // into it on each outward swing, and leaves it clear at q0 and on the
 // inward half of the cycle. The arm therefore pushes the obstacle outwards
 // (−y), as the bottle is pushed in Calandra et al., Sec. IV-C.
-constexpr double kObstacleX = -0.22;
-constexpr double kObstacleInnerY = -0.30;
+constexpr double kObstacleX = -0.17;
+constexpr double kObstacleInnerY = -0.27;
 
 std::string field(const ObstacleParams& p, const char* name) {
   return "ObstacleParams '" + p.name + "': " + name;

@@ -25,7 +25,7 @@ namespace {
 #endif
 
 struct RunResult {
-  std::uint64_t gating_samples = 0, gating_active = 0;
+  std::uint64_t gating_samples = 0, gating_active = 0, first_active = 0;
   double skin_sum_max = 0.0;
   msg::TrackingReport report{};
 };
@@ -111,6 +111,7 @@ RunResult run_bottle_graph(bool obstacle, int domain) {
     if (!got) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   EXPECT_TRUE(got) << "no tracking report for the last cycle";
+  r.first_active = first_active;
   r.gating_samples = samples;
   r.gating_active = active_cycles;
   r.skin_sum_max = max_sum;
@@ -144,9 +145,14 @@ TEST(BottleGraph, SixProcessesRunAndTheBottleChangesTheMotion) {
   }
   EXPECT_TRUE(differs);
   EXPECT_TRUE(worse);
-  // Known gap (issue 3): with the default placement the forearm meets the
-  // bottle beyond the skinned length (docs/SIM_SENSORS.md), so the skin
-  // and the gating do not see this contact yet; not asserted here.
+  // Felt by the skin and reported by the gating, once the arm reaches the
+  // bottle (it starts clear of it and ramps up over the first second), and
+  // for a sustained time (the gating needs 20 frames above threshold).
+  EXPECT_EQ(free_run.gating_active, 0u) << "spurious taxels fooled the gating";
+  EXPECT_LT(free_run.skin_sum_max, 2.0) << "spurious taxels add up like a contact";
+  EXPECT_GT(bottle.skin_sum_max, 4.0);
+  EXPECT_GT(bottle.gating_active, 200u);
+  EXPECT_GT(bottle.first_active, 500u);
 }
 
 }  // namespace

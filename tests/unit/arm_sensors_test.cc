@@ -367,11 +367,8 @@ TEST(Skin, ContactRisesWithTheLagNearAndNotFar) {
 
 // The real scene's contact shows up on the skin where the forearm touches.
 TEST(Skin, SceneContactLightsTheTouchedSide) {
-  // The default bottle meets the forearm near the wrist/hand, beyond the
-  // skinned part; moved 6 cm towards the elbow it meets the skin.
-  ObstacleParams bottle = water_bottle_1l();
-  bottle.name = "water_bottle_1l_mid_forearm";
-  bottle.position_xy[0] += 0.06;
+  // The default bottle stands under the skinned middle of the forearm.
+  const ObstacleParams bottle = water_bottle_1l();
   ArmScene scene(icub_left_arm(), {bottle});
   SkinModel skin(quiet_skin());
   std::uint8_t raw[SkinModel::kNumTaxels];
