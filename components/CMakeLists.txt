@@ -60,3 +60,8 @@ target_link_libraries(skinwbc_ft_reader PRIVATE skinwbc_runtime skinwbc_sensors)
 add_executable(skinwbc_gating_classifier gating/gating_main.cc)
 skinwbc_target_defaults(skinwbc_gating_classifier)
 target_link_libraries(skinwbc_gating_classifier PRIVATE skinwbc_runtime skinwbc_gating)
+
+# -- inverse dynamics (Calandra eq. 12's tau_ID) -------------------------------
+add_executable(skinwbc_id_model id/id_model_main.cc)
+skinwbc_target_defaults(skinwbc_id_model)
+target_link_libraries(skinwbc_id_model PRIVATE skinwbc_runtime skinwbc_control skinwbc_arm_model)

@@ -34,6 +34,7 @@ SKINWBC_MSG_TRAITS(TrackingReport);
 SKINWBC_MSG_TRAITS(SkinActivation);
 SKINWBC_MSG_TRAITS(ExpertActivation);
 SKINWBC_MSG_TRAITS(ContactTorque);
+SKINWBC_MSG_TRAITS(JointTorques);
 
 #undef SKINWBC_MSG_TRAITS
 

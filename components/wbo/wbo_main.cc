@@ -1,10 +1,13 @@
-/// skinwbc_wbo: the whole-body optimizer, fixed-base PD mode.
+/// skinwbc_wbo: the whole-body optimizer, fixed-base modes.
 ///
-/// Reads:  joint_state (JointState), reference (ReferenceSample)
+/// Reads:  joint_state (JointState), reference (ReferenceSample),
+///         tau_id (JointTorques, mode pd_id)
 /// Writes: torque_command (TorqueCommand) — one per joint-state cycle,
 ///         tracking (TrackingReport) — every `report_every` cycles and at exit
 ///
-///   u = K_P (q_des − q) + K_D (q̇_des − q̇)      Calandra eq. (12) without τ_ID
+///   mode pd:     u = K_P (q_des − q) + K_D (q̇_des − q̇)     Calandra eq. (12) without τ_ID
+///   mode pd_id:  u = τ_ID + K_P (q_des − q) + K_D (q̇_des − q̇)  Calandra eq. (12), τ_ID from
+///                the ID model process, joined by cycle like the reference
 ///
 /// References are joined to states by cycle. In `sync = lockstep` the
 /// command for cycle k waits for the reference of cycle k (deterministic);
@@ -63,7 +66,8 @@ int main(int argc, char** argv) {
   return runtime::run_component(argc, argv, "wbo", [](runtime::Node& node) {
     auto& p = node.params();
     const auto n = static_cast<std::size_t>(p.get_int("n_joints", 4, 1, msg::kMaxJoints));
-    p.get_choice("mode", "pd", {"pd"});  // PD+ID and PD+ID+CM come with the ID/GP components
+    // PD+ID+CM (eq. 13) comes with the GP contact experts.
+    const bool with_id = p.get_choice("mode", "pd", {"pd", "pd_id"}) == "pd_id";
     const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
     const auto kp = p.require_vector("kp", n, 0.0, 1e4);
     const auto kd = p.require_vector("kd", n, 0.0, 1e3);
@@ -80,6 +84,11 @@ int main(int argc, char** argv) {
         node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
     auto report_out = std::make_unique<runtime::AsyncWriter<msg::TrackingReport, 4>>(
         node.participant(), p.get_string("tracking_topic", "tracking"), runtime::qos::kStatus);
+    std::unique_ptr<runtime::Reader<msg::JointTorques>> id_in;
+    if (with_id) {
+      id_in = node.reader<msg::JointTorques>(p.get_string("tau_id_topic", "tau_id"),
+                                             runtime::qos::kControl);
+    }
     p.finish();
     const control::JointPd pd(kp, kd);
     control::TrackingStats stats(n);
@@ -87,12 +96,16 @@ int main(int argc, char** argv) {
     node.require(*state_in, 1, "reader");
     node.require(*ref_in, 1, "reader");
     node.require(*cmd_out, 1, "writer");
+    if (with_id) node.require(*id_in, 1, "reader");
     if (!node.wait_for_peers()) return;
     node.set_state(runtime::LifecycleState::kActive);
 
     runtime::InputWait wait(node.shutdown_guard());
     wait.attach(*state_in);
     wait.attach(*ref_in);
+    if (with_id) wait.attach(*id_in);
+    runtime::CycleBuffer<msg::JointTorques> ids;
+    msg::JointTorques id_sample{};
     msg::JointState st{}, incoming{};
     runtime::CycleBuffer<msg::ReferenceSample> refs;
     msg::ReferenceSample ref_in_sample{};
@@ -109,6 +122,9 @@ int main(int argc, char** argv) {
         continue;
       }
       while (ref_in->take(ref_in_sample)) refs.store(ref_in_sample);
+      if (with_id) {
+        while (id_in->take(id_sample)) ids.store(id_sample);
+      }
       while (state_in->take(incoming)) {
         // A newer state arriving before the previous one was served: that
         // cycle got no command from us.
@@ -126,6 +142,12 @@ int main(int argc, char** argv) {
       const msg::ReferenceSample* match = refs.find(st.cycle());
       if (match == nullptr && !lockstep) match = refs.latest_up_to(st.cycle());
       if (match == nullptr) continue;  // wait for it
+      const msg::JointTorques* tau_id = nullptr;
+      if (with_id) {
+        tau_id = ids.find(st.cycle());
+        if (tau_id == nullptr && !lockstep) tau_id = ids.latest_up_to(st.cycle());
+        if (tau_id == nullptr) continue;  // wait for it
+      }
       const msg::ReferenceSample& ref = *match;
       const auto t0 = monotonic_ns();
       have_state = false;
@@ -141,6 +163,13 @@ int main(int argc, char** argv) {
       double* tau = cmd.torque().data();
       pd.compute(ref.position().data(), ref.velocity().data(), st.position().data(),
                  st.velocity().data(), tau);
+      if (tau_id != nullptr) {
+        if (tau_id->n_joints() != n || !control::all_finite(tau_id->torque().data(), n)) {
+          node.count_rejected();
+          continue;
+        }
+        for (std::size_t j = 0; j < n; ++j) tau[j] += tau_id->torque()[j];  // eq. (12)
+      }
       for (std::size_t j = 0; j < n; ++j) tau[j] = std::clamp(tau[j], -tau_max[j], tau_max[j]);
       if (!control::all_finite(tau, n)) {  // cannot happen with finite inputs; never send it
         node.count_rejected();

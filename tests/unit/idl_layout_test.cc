@@ -13,7 +13,8 @@ class IdlLayout : public ::testing::Test {};
 using AllTypes = ::testing::Types<msg::JointState, msg::TorqueCommand, msg::ReferenceSample,
                                   msg::SkinFrame, msg::Wrench, msg::ComponentStatus,
                                   msg::TrackingReport, msg::SkinActivation,
-                                  msg::ExpertActivation, msg::ContactTorque>;
+                                  msg::ExpertActivation, msg::ContactTorque,
+                                  msg::JointTorques>;
 TYPED_TEST_SUITE(IdlLayout, AllTypes);
 
 TYPED_TEST(IdlLayout, SizeofEqualsMaxCdrSize) {
