@@ -44,6 +44,7 @@ target_link_libraries(skinwbc_trajectory_source PRIVATE skinwbc_runtime skinwbc_
 add_executable(skinwbc_wbo wbo/wbo_main.cc)
 skinwbc_target_defaults(skinwbc_wbo)
 target_link_libraries(skinwbc_wbo PRIVATE skinwbc_runtime skinwbc_control)
+add_subdirectory(common)
 add_subdirectory(gp)
 add_subdirectory(sensors)
 add_subdirectory(gating)

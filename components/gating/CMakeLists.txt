@@ -4,4 +4,4 @@ add_library(skinwbc_gating STATIC gating.cc)
 target_include_directories(skinwbc_gating PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(skinwbc_gating PRIVATE ${SKINWBC_WARNINGS})
 # libsvm-dev: /usr/include/libsvm/svm.h, libsvm.so (link name "svm").
-target_link_libraries(skinwbc_gating PUBLIC svm Eigen3::Eigen)
+target_link_libraries(skinwbc_gating PUBLIC svm Eigen3::Eigen PRIVATE skinwbc_common)

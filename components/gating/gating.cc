@@ -1,5 +1,7 @@
 #include "components/gating/gating.h"
 
+#include "components/common/text_model_reader.h"
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -18,11 +20,7 @@ namespace {
 
 [[noreturn]] void invalid(const std::string& what) { throw std::invalid_argument(what); }
 
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string fmt(double v) { return common::format_exact(v); }
 
 void quiet_libsvm(const char*) {}
 
@@ -420,87 +418,13 @@ namespace {
 inline constexpr const char* kGatingFileMagic = "skinwbc-gating";
 inline constexpr int kGatingFileVersion = 1;
 
-/// Line reader that skips blank and '#' lines and reports file:line errors.
-class Reader {
- public:
-  explicit Reader(const std::string& path) : path_(path), in_(path) {
-    if (!in_) throw std::runtime_error("file " + path_ + ": cannot open for reading");
-  }
+using Reader = common::TextModelReader;
 
-  [[noreturn]] void fail(const std::string& what) const {
-    throw std::runtime_error("file " + path_ + ", line " + std::to_string(line_no_) + ": " + what);
-  }
-
-  std::vector<std::string> next(const std::string& expecting) {
-    std::string line;
-    while (std::getline(in_, line)) {
-      ++line_no_;
-      const auto first = line.find_first_not_of(" \t\r");
-      if (first == std::string::npos || line[first] == '#') continue;
-      std::istringstream ss(line);
-      std::vector<std::string> tokens;
-      for (std::string t; ss >> t;) tokens.push_back(t);
-      return tokens;
-    }
-    ++line_no_;
-    fail("unexpected end of file (truncated?), expected " + expecting);
-  }
-
-  double to_double(const std::string& s) const {
-    errno = 0;
-    char* end = nullptr;
-    const double v = std::strtod(s.c_str(), &end);
-    if (end == s.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
-      fail("'" + s + "' is not a finite number");
-    return v;
-  }
-
-  long to_int(const std::string& s) const {
-    errno = 0;
-    char* end = nullptr;
-    const long v = std::strtol(s.c_str(), &end, 10);
-    if (end == s.c_str() || *end != '\0' || errno == ERANGE) fail("'" + s + "' is not an integer");
-    return v;
-  }
-
-  /// Line "key v_1 … v_count" (tokens after the key).
-  std::vector<std::string> keyed(const std::string& key, std::size_t count) {
-    auto t = next("'" + key + "'");
-    if (t[0] != key) fail("expected '" + key + "', got '" + t[0] + "'");
-    if (t.size() - 1 != count) {
-      fail("'" + key + "' has " + std::to_string(t.size() - 1) + " values, expected " +
-           std::to_string(count));
-    }
-    t.erase(t.begin());
-    return t;
-  }
-
-  std::vector<double> doubles(const std::string& key, std::size_t count) {
-    std::vector<double> v;
-    for (const auto& s : keyed(key, count)) v.push_back(to_double(s));
-    return v;
-  }
-
-  std::vector<int> ints(const std::string& key, std::size_t count) {
-    std::vector<int> v;
-    for (const auto& s : keyed(key, count)) v.push_back(static_cast<int>(to_int(s)));
-    return v;
-  }
-
-  long count(const std::string& key, long min, long max) {
-    const long v = to_int(keyed(key, 1)[0]);
-    if (v < min || v > max) {
-      fail("'" + key + "' is " + std::to_string(v) + ", expected " + std::to_string(min) + ".." +
-           std::to_string(max));
-    }
-    return v;
-  }
-
- private:
-  std::string path_;
-  std::ifstream in_;
-  int line_no_ = 0;
-};
+std::vector<int> ints(Reader& r, const std::string& key, std::size_t count) {
+  std::vector<int> v;
+  for (const auto& s : r.keyed(key, count)) v.push_back(static_cast<int>(r.to_int(s)));
+  return v;
+}
 
 }  // namespace
 
@@ -572,14 +496,14 @@ SvmGating SvmGating::load(const std::string& path, std::size_t expected_features
     if (!(s > 0.0)) r.fail("std values must be > 0");
   g.num_classes_ = static_cast<int>(r.count("classes", 2, static_cast<long>(kMaxExperts) + 1));
   const auto K = static_cast<std::size_t>(g.num_classes_);
-  g.labels_ = r.ints("labels", K);
+  g.labels_ = ints(r, "labels", K);
   for (int l : g.labels_) {
     if (l < kNoContactLabel || l >= static_cast<int>(g.num_experts_)) {
       r.fail("label " + std::to_string(l) + " out of range, expected -1.." +
              std::to_string(static_cast<long>(g.num_experts_) - 1));
     }
   }
-  g.nsv_ = r.ints("nsv", K);
+  g.nsv_ = ints(r, "nsv", K);
   g.rho_ = r.doubles("rho", K * (K - 1) / 2);
   g.num_sv_ = static_cast<std::size_t>(r.count("support_vectors", 1, 1L << 30));
   const std::size_t L = g.num_sv_;

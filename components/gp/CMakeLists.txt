@@ -5,4 +5,4 @@ add_library(skinwbc_gp STATIC
 target_include_directories(skinwbc_gp PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(skinwbc_gp PRIVATE ${SKINWBC_WARNINGS})
 # LBFGSpp (liblbfgspp-dev) is header-only in /usr/include; used only in the .cc.
-target_link_libraries(skinwbc_gp PUBLIC Eigen3::Eigen)
+target_link_libraries(skinwbc_gp PUBLIC Eigen3::Eigen PRIVATE skinwbc_common)

@@ -1,5 +1,9 @@
 #include "components/gp/gp_model_file.h"
 
+#include <limits>
+
+#include "components/common/text_model_reader.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -15,11 +19,7 @@
 namespace skinwbc::gp {
 namespace {
 
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+std::string fmt(double v) { return common::format_exact(v); }
 
 void write_row(std::ostream& os, const char* key, const double* v, Eigen::Index count,
                Eigen::Index stride = 1) {
@@ -28,84 +28,12 @@ void write_row(std::ostream& os, const char* key, const double* v, Eigen::Index 
   os << '\n';
 }
 
-/// Line reader that skips blank and '#' lines and reports file:line errors.
-class Reader {
- public:
-  explicit Reader(const std::string& path) : path_(path), in_(path) {
-    if (!in_) throw std::runtime_error("file " + path_ + ": cannot open for reading");
-  }
+using Reader = common::TextModelReader;
 
-  [[noreturn]] void fail(const std::string& what) const {
-    throw std::runtime_error("file " + path_ + ", line " + std::to_string(line_no_) + ": " + what);
-  }
-  const std::string& path() const { return path_; }
-
-  /// Next non-comment line split into tokens; fails at end of file.
-  std::vector<std::string> next(const char* expecting) {
-    std::string line;
-    while (std::getline(in_, line)) {
-      ++line_no_;
-      const auto first = line.find_first_not_of(" \t\r");
-      if (first == std::string::npos || line[first] == '#') continue;
-      std::istringstream ss(line);
-      std::vector<std::string> tokens;
-      for (std::string t; ss >> t;) tokens.push_back(t);
-      return tokens;
-    }
-    ++line_no_;
-    fail(std::string("unexpected end of file (truncated?), expected ") + expecting);
-  }
-
-  double to_double(const std::string& s) const {
-    errno = 0;
-    char* end = nullptr;
-    const double v = std::strtod(s.c_str(), &end);
-    if (end == s.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
-      fail("'" + s + "' is not a finite number");
-    return v;
-  }
-
-  long to_int(const std::string& s) const {
-    errno = 0;
-    char* end = nullptr;
-    const long v = std::strtol(s.c_str(), &end, 10);
-    if (end == s.c_str() || *end != '\0' || errno == ERANGE) fail("'" + s + "' is not an integer");
-    return v;
-  }
-
-  /// Line "key v_1 … v_count".
-  std::vector<double> values(const char* key, Eigen::Index count) {
-    const auto t = next(key);
-    if (t[0] != key) fail(std::string("expected '") + key + "', got '" + t[0] + "'");
-    if (static_cast<Eigen::Index>(t.size()) - 1 != count) {
-      fail(std::string("'") + key + "' has " + std::to_string(t.size() - 1) + " values, expected " +
-           std::to_string(count));
-    }
-    std::vector<double> v;
-    for (std::size_t i = 1; i < t.size(); ++i) v.push_back(to_double(t[i]));
-    return v;
-  }
-
-  /// Line "key N" with N >= min.
-  long count(const char* key, long min) {
-    const auto t = next(key);
-    if (t[0] != key || t.size() != 2)
-      fail(std::string("expected '") + key + " <count>', got '" + t[0] + "'");
-    const long v = to_int(t[1]);
-    if (v < min) fail(std::string(key) + " " + std::to_string(v) + " must be >= " + std::to_string(min));
-    return v;
-  }
-
-  Eigen::VectorXd vector(const char* key, Eigen::Index count) {
-    const auto v = values(key, count);
-    return Eigen::Map<const Eigen::VectorXd>(v.data(), count);
-  }
-
- private:
-  std::string path_;
-  std::ifstream in_;
-  int line_no_ = 0;
-};
+Eigen::VectorXd vector(Reader& r, const char* key, Eigen::Index count) {
+  const auto v = r.doubles(key, static_cast<std::size_t>(count));
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), count);
+}
 
 }  // namespace
 
@@ -153,25 +81,25 @@ GpModel load_model(const std::string& path) {
                                " not supported (expected " + std::to_string(kModelFileVersion) + ")");
     }
   }
-  const Eigen::Index D = r.count("inputs", 1);
-  const Eigen::Index P = r.count("outputs", 1);
-  const Eigen::Index n = r.count("samples", 2);
+  const Eigen::Index D = r.count("inputs", 1, std::numeric_limits<int>::max());
+  const Eigen::Index P = r.count("outputs", 1, std::numeric_limits<int>::max());
+  const Eigen::Index n = r.count("samples", 2, std::numeric_limits<int>::max());
   GpModelParts parts;
-  parts.x_mean = r.vector("x_mean", D);
-  parts.x_std = r.vector("x_std", D);
-  parts.y_mean = r.vector("y_mean", P);
-  parts.y_std = r.vector("y_std", P);
+  parts.x_mean = vector(r, "x_mean", D);
+  parts.x_std = vector(r, "x_std", D);
+  parts.y_mean = vector(r, "y_mean", P);
+  parts.y_std = vector(r, "y_std", P);
   parts.alpha.resize(n, P);
   for (Eigen::Index p = 0; p < P; ++p) {
     const auto t = r.next("output");
     if (t[0] != "output" || t.size() != 2 || r.to_int(t[1]) != p)
       r.fail("expected 'output " + std::to_string(p) + "'");
     SeArdHyper h;
-    h.log_lengthscales = r.vector("log_lengthscales", D);
-    h.log_signal_std = r.values("log_signal_std", 1)[0];
-    h.log_noise_std = r.values("log_noise_std", 1)[0];
-    parts.jitter.push_back(r.values("jitter", 1)[0]);
-    parts.alpha.col(p) = r.vector("alpha", n);
+    h.log_lengthscales = vector(r, "log_lengthscales", D);
+    h.log_signal_std = r.doubles("log_signal_std", 1)[0];
+    h.log_noise_std = r.doubles("log_noise_std", 1)[0];
+    parts.jitter.push_back(r.doubles("jitter", 1)[0]);
+    parts.alpha.col(p) = vector(r, "alpha", n);
     parts.hyper.push_back(std::move(h));
   }
   {
