@@ -66,3 +66,8 @@ target_link_libraries(skinwbc_gating_classifier PRIVATE skinwbc_runtime skinwbc_
 add_executable(skinwbc_id_model id/id_model_main.cc)
 skinwbc_target_defaults(skinwbc_id_model)
 target_link_libraries(skinwbc_id_model PRIVATE skinwbc_runtime skinwbc_control skinwbc_arm_model)
+
+# -- GP contact expert (Calandra eqs. 6, 9-10) -------------------------------
+add_executable(skinwbc_gp_expert gp/gp_expert_main.cc)
+skinwbc_target_defaults(skinwbc_gp_expert)
+target_link_libraries(skinwbc_gp_expert PRIVATE skinwbc_runtime skinwbc_control skinwbc_gp)

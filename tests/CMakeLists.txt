@@ -40,7 +40,7 @@ function(skinwbc_integration_test name)
   target_compile_options(${name} PRIVATE ${SKINWBC_WARNINGS})
   target_link_libraries(${name} PRIVATE skinwbc_integration_harness ${ARGN} GTest::gtest_main)
   add_dependencies(${name} skinwbc_sim skinwbc_wbo skinwbc_trajectory_source skinwbc_launch
-    skinwbc_skin_reader skinwbc_ft_reader skinwbc_gating_classifier skinwbc_id_model)
+    skinwbc_skin_reader skinwbc_ft_reader skinwbc_gating_classifier skinwbc_id_model skinwbc_gp_expert)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 600)
 endfunction()
@@ -55,3 +55,4 @@ skinwbc_integration_test(bottle_graph_test)
 target_compile_definitions(bottle_graph_test PRIVATE
   SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")
 skinwbc_integration_test(pd_id_test)
+skinwbc_integration_test(gp_expert_test skinwbc_gp)

@@ -1,0 +1,111 @@
+// The GP contact-expert process on real DDS: it joins state, wrench and the
+// gating mask by cycle, predicts tau_CM with the trained model exactly as
+// the library does when its expert is active, publishes zero otherwise,
+// and refuses a model of the wrong dimension at start-up.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "components/gp/gp_model_file.h"
+#include "components/gp/gp_regression.h"
+#include "tests/integration/harness.h"
+
+using namespace skinwbc;
+using Ms = std::chrono::milliseconds;
+
+namespace {
+
+gp::GpModel train_model(int inputs) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const int n = 60;
+  Eigen::MatrixXd X(n, inputs), Y(n, 4);
+  for (int i = 0; i < n; ++i) {
+    for (int d = 0; d < inputs; ++d) X(i, d) = u(rng);
+    for (int p = 0; p < 4; ++p) Y(i, p) = std::sin(2 * X(i, p)) * X(i, 4 + p % 3);
+  }
+  gp::TrainOptions opt;
+  opt.restarts = 1;
+  opt.max_iterations = 50;
+  return gp::GpModel::train(X, Y, opt);
+}
+
+std::string graph(const std::string& model) {
+  return R"(<graph name="gp_expert_test">
+  <component name="expert" executable="skinwbc_gp_expert">
+    <param name="expert_id" value="1"/>
+    <param name="model" value=")" + model + R"("/>
+  </component>
+</graph>)";
+}
+
+TEST(GpExpert, PredictsWhenActiveZeroOtherwiseJoinedByCycle) {
+  test::TempDir dir;
+  const gp::GpModel model = train_model(7);
+  const std::string path = dir.path() + "/expert1.gp";
+  gp::save_model(model, path);
+  const gp::GpModel reference = gp::load_model(path, 7, 4);
+  gp::GpWorkspace ws(reference);
+
+  test::GraphFixture fx(dir.write("g.xml", graph(path)), 45);
+  runtime::Writer<msg::JointState> js(fx.participant(), "joint_state", runtime::qos::kControl);
+  runtime::Writer<msg::Wrench> ft(fx.participant(), "ft", runtime::qos::kControl);
+  runtime::Writer<msg::ExpertActivation> gate(fx.participant(), "experts", runtime::qos::kControl);
+  runtime::Reader<msg::ContactTorque> out(fx.participant(), "tau_cm", runtime::qos::kControl);
+  ASSERT_TRUE(js.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(out.wait_matched(1, std::chrono::seconds(30)));
+  fx.runner().wait_active(std::chrono::seconds(60));
+
+  runtime::dds::GuardCondition never;
+  runtime::InputWait wait(never);
+  wait.attach(out);
+  msg::JointState s{};
+  msg::Wrench w{};
+  msg::ExpertActivation g{};
+  msg::ContactTorque t{};
+  s.n_joints(4);
+  for (std::uint64_t k = 0; k < 8; ++k) {
+    double x[7];
+    for (int j = 0; j < 4; ++j) x[j] = s.position()[j] = 0.1 * static_cast<double>(j) - 0.05 * k;
+    for (int i = 0; i < 3; ++i) x[4 + i] = w.force()[i] = 0.2 * static_cast<double>(i + 1) - 0.1 * k;
+    const bool active = k % 3 != 0;
+    g.mask(active ? 0b10u : 0b01u);  // bit 1 is this expert; bit 0 another one
+    s.cycle(k);
+    w.cycle(k);
+    g.cycle(k);
+    js.write(s);  // the state first: the expert waits for the rest of its cycle
+    gate.write(g);
+    ft.write(w);
+    while (!out.take(t)) ASSERT_TRUE(wait.wait(Ms(10000))) << "no tau_cm for cycle " << k;
+    EXPECT_EQ(t.cycle(), k);
+    EXPECT_EQ(t.expert_id(), 1u);
+    EXPECT_EQ(t.active(), active ? 1u : 0u);
+    double mean[4], var[4];
+    reference.predict(x, mean, var, ws);
+    for (int j = 0; j < 4; ++j) {
+      if (active) {
+        EXPECT_EQ(t.torque()[j], mean[j]) << "cycle " << k << " joint " << j;
+        EXPECT_EQ(t.variance()[j], var[j]);
+        EXPECT_GT(t.variance()[j], 0.0);
+      } else {
+        EXPECT_EQ(t.torque()[j], 0.0);
+      }
+    }
+  }
+}
+
+TEST(GpExpert, RefusesAModelOfTheWrongDimension) {
+  test::TempDir dir;
+  const std::string path = dir.path() + "/wrong.gp";
+  gp::save_model(train_model(8), path);  // 8 inputs, the expert wants 7
+  std::string out;
+  const int rc = test::run_capture(test::bin_dir() + "/skinwbc_gp_expert --graph " +
+                                       dir.write("g.xml", graph(path)) + " --name expert --domain 46",
+                                   out);
+  EXPECT_EQ(rc, 2) << out;
+  EXPECT_NE(out.find(path), std::string::npos) << out;
+  EXPECT_NE(out.find("8 inputs, expected 7"), std::string::npos) << out;
+}
+
+}  // namespace
