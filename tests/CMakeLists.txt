@@ -56,3 +56,4 @@ target_compile_definitions(bottle_graph_test PRIVATE
   SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")
 skinwbc_integration_test(pd_id_test)
 skinwbc_integration_test(gp_expert_test skinwbc_gp)
+skinwbc_integration_test(wbo_modes_test)

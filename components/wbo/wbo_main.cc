@@ -1,13 +1,17 @@
 /// skinwbc_wbo: the whole-body optimizer, fixed-base modes.
 ///
 /// Reads:  joint_state (JointState), reference (ReferenceSample),
-///         tau_id (JointTorques, mode pd_id)
+///         tau_id (JointTorques, modes pd_id, pd_id_cm),
+///         tau_cm (ContactTorque from each of n_experts experts, mode pd_id_cm)
 /// Writes: torque_command (TorqueCommand) — one per joint-state cycle,
 ///         tracking (TrackingReport) — every `report_every` cycles and at exit
 ///
 ///   mode pd:     u = K_P (q_des − q) + K_D (q̇_des − q̇)     Calandra eq. (12) without τ_ID
 ///   mode pd_id:  u = τ_ID + K_P (q_des − q) + K_D (q̇_des − q̇)  Calandra eq. (12), τ_ID from
 ///                the ID model process, joined by cycle like the reference
+///   mode pd_id_cm: u = τ_ID + τ_PD + Σ_{j active} τ_CM,j       Calandra eqs. (13), (6): every
+///                expert publishes each cycle (zero when inactive); the command
+///                waits for all n_experts of the cycle
 ///
 /// References are joined to states by cycle. In `sync = lockstep` the
 /// command for cycle k waits for the reference of cycle k (deterministic);
@@ -16,6 +20,7 @@
 /// count is rejected and counted; no command is sent for it, so the sim's
 /// watchdog decides. The command is clamped to ±tau_max and checked finite.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -67,7 +72,11 @@ int main(int argc, char** argv) {
     auto& p = node.params();
     const auto n = static_cast<std::size_t>(p.get_int("n_joints", 4, 1, msg::kMaxJoints));
     // PD+ID+CM (eq. 13) comes with the GP contact experts.
-    const bool with_id = p.get_choice("mode", "pd", {"pd", "pd_id"}) == "pd_id";
+    const std::string mode = p.get_choice("mode", "pd", {"pd", "pd_id", "pd_id_cm"});
+    const bool with_id = mode != "pd";
+    const bool with_cm = mode == "pd_id_cm";
+    constexpr std::size_t kMaxExperts = 8;
+    const auto n_experts = static_cast<std::size_t>(p.get_int("n_experts", 1, 1, kMaxExperts));
     const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
     const auto kp = p.require_vector("kp", n, 0.0, 1e4);
     const auto kd = p.require_vector("kd", n, 0.0, 1e3);
@@ -84,6 +93,11 @@ int main(int argc, char** argv) {
         node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
     auto report_out = std::make_unique<runtime::AsyncWriter<msg::TrackingReport, 4>>(
         node.participant(), p.get_string("tracking_topic", "tracking"), runtime::qos::kStatus);
+    std::unique_ptr<runtime::Reader<msg::ContactTorque>> cm_in;
+    if (with_cm) {
+      cm_in = node.reader<msg::ContactTorque>(p.get_string("tau_cm_topic", "tau_cm"),
+                                              runtime::qos::kControl);
+    }
     std::unique_ptr<runtime::Reader<msg::JointTorques>> id_in;
     if (with_id) {
       id_in = node.reader<msg::JointTorques>(p.get_string("tau_id_topic", "tau_id"),
@@ -97,6 +111,7 @@ int main(int argc, char** argv) {
     node.require(*ref_in, 1, "reader");
     node.require(*cmd_out, 1, "writer");
     if (with_id) node.require(*id_in, 1, "reader");
+    if (with_cm) node.require(*cm_in, static_cast<int>(n_experts), "reader");
     if (!node.wait_for_peers()) return;
     node.set_state(runtime::LifecycleState::kActive);
 
@@ -106,6 +121,9 @@ int main(int argc, char** argv) {
     if (with_id) wait.attach(*id_in);
     runtime::CycleBuffer<msg::JointTorques> ids;
     msg::JointTorques id_sample{};
+    if (with_cm) wait.attach(*cm_in);
+    std::array<runtime::CycleBuffer<msg::ContactTorque>, kMaxExperts> cms;
+    msg::ContactTorque cm_sample{};
     msg::JointState st{}, incoming{};
     runtime::CycleBuffer<msg::ReferenceSample> refs;
     msg::ReferenceSample ref_in_sample{};
@@ -124,6 +142,15 @@ int main(int argc, char** argv) {
       while (ref_in->take(ref_in_sample)) refs.store(ref_in_sample);
       if (with_id) {
         while (id_in->take(id_sample)) ids.store(id_sample);
+      }
+      if (with_cm) {
+        while (cm_in->take(cm_sample)) {
+          if (cm_sample.expert_id() < n_experts) {
+            cms[cm_sample.expert_id()].store(cm_sample);
+          } else {
+            node.count_rejected();  // an expert this optimizer was not told about
+          }
+        }
       }
       while (state_in->take(incoming)) {
         // A newer state arriving before the previous one was served: that
@@ -148,6 +175,14 @@ int main(int argc, char** argv) {
         if (tau_id == nullptr && !lockstep) tau_id = ids.latest_up_to(st.cycle());
         if (tau_id == nullptr) continue;  // wait for it
       }
+      std::array<const msg::ContactTorque*, kMaxExperts> cm{};
+      bool cm_missing = false;
+      for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
+        cm[e] = cms[e].find(st.cycle());
+        if (cm[e] == nullptr && !lockstep) cm[e] = cms[e].latest_up_to(st.cycle());
+        cm_missing = cm_missing || cm[e] == nullptr;
+      }
+      if (cm_missing) continue;  // wait for every expert of this cycle
       const msg::ReferenceSample& ref = *match;
       const auto t0 = monotonic_ns();
       have_state = false;
@@ -169,6 +204,19 @@ int main(int argc, char** argv) {
           continue;
         }
         for (std::size_t j = 0; j < n; ++j) tau[j] += tau_id->torque()[j];  // eq. (12)
+      }
+      bool cm_bad = false;
+      for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
+        if (cm[e]->active() == 0) continue;
+        if (cm[e]->n_joints() != n || !control::all_finite(cm[e]->torque().data(), n)) {
+          cm_bad = true;
+          break;
+        }
+        for (std::size_t j = 0; j < n; ++j) tau[j] += cm[e]->torque()[j];  // eqs. (6), (13)
+      }
+      if (cm_bad) {
+        node.count_rejected();
+        continue;
       }
       for (std::size_t j = 0; j < n; ++j) tau[j] = std::clamp(tau[j], -tau_max[j], tau_max[j]);
       if (!control::all_finite(tau, n)) {  // cannot happen with finite inputs; never send it
