@@ -71,3 +71,12 @@ target_link_libraries(skinwbc_id_model PRIVATE skinwbc_runtime skinwbc_control s
 add_executable(skinwbc_gp_expert gp/gp_expert_main.cc)
 skinwbc_target_defaults(skinwbc_gp_expert)
 target_link_libraries(skinwbc_gp_expert PRIVATE skinwbc_runtime skinwbc_control skinwbc_gp)
+
+# -- training tools ---------------------------------------------------------
+add_library(skinwbc_tools STATIC tools/csv_table.cc)
+skinwbc_target_defaults(skinwbc_tools)
+target_link_libraries(skinwbc_tools PUBLIC Eigen3::Eigen)
+
+add_executable(skinwbc_train tools/train_main.cc)
+skinwbc_target_defaults(skinwbc_train)
+target_link_libraries(skinwbc_train PRIVATE skinwbc_tools skinwbc_gp CLI11::CLI11)

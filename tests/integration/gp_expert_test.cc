@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <sstream>
 
 #include "components/gp/gp_model_file.h"
 #include "components/gp/gp_regression.h"
@@ -106,6 +108,65 @@ TEST(GpExpert, RefusesAModelOfTheWrongDimension) {
   EXPECT_EQ(rc, 2) << out;
   EXPECT_NE(out.find(path), std::string::npos) << out;
   EXPECT_NE(out.find("8 inputs, expected 7"), std::string::npos) << out;
+}
+
+TEST(GpExpert, TrainToolWritesTheModelTheLibraryWouldFromTheSameCsv) {
+  test::TempDir dir;
+  std::string csv = "q0,q1,q2,q3,fx,fy,fz,t0,t1,t2,t3\n";
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  char buf[64];
+  for (int i = 0; i < 50; ++i) {
+    double x[7];
+    for (double& v : x) v = u(rng);
+    const double y[4] = {std::sin(2 * x[0]) * x[4], x[1] * x[5], std::cos(x[2]) * x[6], x[3]};
+    for (int d = 0; d < 7; ++d) {
+      std::snprintf(buf, sizeof buf, "%.6f,", x[d]);
+      csv += buf;
+    }
+    std::snprintf(buf, sizeof buf, "%.6f,%.6f,%.6f,%.6f\n", y[0], y[1], y[2], y[3]);
+    csv += buf;
+  }
+  const std::string data = dir.write("train.csv", csv);
+  const std::string model_path = dir.path() + "/e0.gp";
+  std::string out;
+  const int rc = test::run_capture(test::bin_dir() + "/skinwbc_train gp --csv " + data +
+                                       " --inputs q0,q1,q2,q3,fx,fy,fz --outputs t0,t1,t2,t3 --out " +
+                                       model_path + " --restarts 1 --seed 9",
+                                   out);
+  ASSERT_EQ(rc, 0) << out;
+  const gp::GpModel from_tool = gp::load_model(model_path, 7, 4);
+
+  // The same data through the library, parsed the way the tool reads it.
+  Eigen::MatrixXd X(50, 7), Y(50, 4);
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  for (int i = 0; i < 50 && std::getline(in, line); ++i) {
+    std::istringstream ls(line);
+    std::string f;
+    for (int c = 0; c < 11 && std::getline(ls, f, ','); ++c) {
+      (c < 7 ? X(i, c) : Y(i, c - 7)) = std::strtod(f.c_str(), nullptr);
+    }
+  }
+  gp::TrainOptions opt;
+  opt.restarts = 1;
+  opt.seed = 9;
+  const gp::GpModel direct = gp::GpModel::train(X, Y, opt);
+  gp::GpWorkspace wa(from_tool), wb(direct);
+  const double q[7] = {0.1, -0.2, 0.3, 0.0, 0.5, -0.5, 0.25};
+  double ma[4], mb[4];
+  from_tool.predict(q, ma, nullptr, wa);
+  direct.predict(q, mb, nullptr, wb);
+  for (int j = 0; j < 4; ++j) EXPECT_EQ(ma[j], mb[j]) << "output " << j;
+
+  // A CSV with a non-numeric field: exit 2, file:line and column named.
+  const std::string bad = dir.write("bad.csv", "q0,t0\n1,2\n3,x\n");
+  ASSERT_EQ(test::run_capture(test::bin_dir() + "/skinwbc_train gp --csv " + bad +
+                                  " --inputs q0 --outputs t0 --out " + dir.path() + "/b.gp",
+                              out),
+            2);
+  EXPECT_NE(out.find(bad + ":3: column 't0': 'x' is not a finite number"), std::string::npos) << out;
 }
 
 }  // namespace
