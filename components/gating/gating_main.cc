@@ -120,8 +120,7 @@ int main(int argc, char** argv) {
       }
       if (!have_pending) continue;
       const msg::SkinActivation* sk = pending.find(pending_cycle);
-      const msg::Wrench* wr = wrenches.find(pending_cycle);
-      if (wr == nullptr && !lockstep) wr = wrenches.latest_up_to(pending_cycle);
+      const msg::Wrench* wr = wrenches.match(pending_cycle, lockstep);
       if (sk == nullptr || wr == nullptr) continue;  // wait for the wrench
       have_pending = false;
       const auto t0 = monotonic_ns();

@@ -67,13 +67,12 @@ int main(int argc, char** argv) {
     runtime::CycleBuffer<msg::ExpertActivation, 16> gates;
     msg::Wrench w{};
     msg::ExpertActivation g{};
-    msg::JointState st{}, incoming{};
+    runtime::PendingSample<msg::JointState> state;
     msg::ContactTorque tcm{};
     tcm.n_joints(kJoints);
     tcm.expert_id(expert);
     double x[10] = {};
     double mean[kJoints] = {}, var[kJoints] = {};
-    bool have_state = false;
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
@@ -81,20 +80,13 @@ int main(int argc, char** argv) {
       }
       while (ft_in->take(w)) wrenches.store(w);
       while (gate_in->take(g)) gates.store(g);
-      while (state_in->take(incoming)) {
-        if (have_state && incoming.cycle() != st.cycle()) node.count_missed();
-        st = incoming;
-        have_state = true;
-      }
-      if (!have_state) continue;
-      const msg::Wrench* wr = wrenches.find(st.cycle());
-      const msg::ExpertActivation* ga = gates.find(st.cycle());
-      if (!lockstep) {
-        if (wr == nullptr) wr = wrenches.latest_up_to(st.cycle());
-        if (ga == nullptr) ga = gates.latest_up_to(st.cycle());
-      }
+      node.count_missed(state.drain(*state_in));
+      if (!state.pending()) continue;
+      const msg::JointState& st = state.get();
+      const msg::Wrench* wr = wrenches.match(st.cycle(), lockstep);
+      const msg::ExpertActivation* ga = gates.match(st.cycle(), lockstep);
       if (wr == nullptr || ga == nullptr) continue;  // wait for them
-      have_state = false;
+      state.clear();
       const auto t0 = monotonic_ns();
       for (int j = 0; j < kJoints; ++j) x[j] = st.position()[j];
       for (int i = 0; i < 3; ++i) {

@@ -60,26 +60,21 @@ int main(int argc, char** argv) {
     wait.attach(*ref_in);
     runtime::CycleBuffer<msg::ReferenceSample> refs;
     msg::ReferenceSample ref_sample{};
-    msg::JointState st{}, incoming{};
+    runtime::PendingSample<msg::JointState> state;
     msg::JointTorques tau{};
     tau.n_joints(n);
-    bool have_state = false;
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
         continue;
       }
       while (ref_in->take(ref_sample)) refs.store(ref_sample);
-      while (state_in->take(incoming)) {
-        if (have_state && incoming.cycle() != st.cycle()) node.count_missed();
-        st = incoming;
-        have_state = true;
-      }
-      if (!have_state) continue;
-      const msg::ReferenceSample* ref = refs.find(st.cycle());
-      if (ref == nullptr && !lockstep) ref = refs.latest_up_to(st.cycle());
+      node.count_missed(state.drain(*state_in));
+      if (!state.pending()) continue;
+      const msg::JointState& st = state.get();
+      const msg::ReferenceSample* ref = refs.match(st.cycle(), lockstep);
       if (ref == nullptr) continue;
-      have_state = false;
+      state.clear();
       const auto t0 = monotonic_ns();
       if (st.n_joints() != n || ref->n_joints() != n || !control::all_finite(st.position().data(), n) ||
           !control::all_finite(st.velocity().data(), n) ||

@@ -39,6 +39,12 @@ class CycleBuffer {
     }
     return best;
   }
+  /// The input to join with `cycle`: exactly that cycle's sample, or — when
+  /// `exact` is false (real-time `sync = latest`) — the newest one up to it.
+  const T* match(std::uint64_t cycle, bool exact) const {
+    const T* s = find(cycle);
+    return s != nullptr || exact ? s : latest_up_to(cycle);
+  }
   bool empty() const { return !any_; }
 
  private:
@@ -49,6 +55,36 @@ class CycleBuffer {
   std::array<Slot, N> slots_{};
   std::uint64_t newest_ = 0;
   bool any_ = false;
+};
+
+/// The newest sample of the topic that drives a component's cycle (the
+/// joint state), held until the component has served it. A sample replaced
+/// before it was served is a cycle the component missed; drain() counts
+/// those so each node need not.
+template <typename T>
+class PendingSample {
+ public:
+  /// Take everything waiting in `reader`; returns how many pending samples
+  /// were replaced unserved (a newer cycle overtook them).
+  template <typename Reader>
+  std::uint64_t drain(Reader& reader) {
+    std::uint64_t missed = 0;
+    while (reader.take(incoming_)) {
+      if (pending_ && incoming_.cycle() != sample_.cycle()) ++missed;
+      sample_ = incoming_;
+      pending_ = true;
+    }
+    return missed;
+  }
+  bool pending() const { return pending_; }
+  const T& get() const { return sample_; }
+  /// The sample is served (or rejected): wait for the next one.
+  void clear() { pending_ = false; }
+
+ private:
+  T sample_{};
+  T incoming_{};
+  bool pending_ = false;
 };
 
 }  // namespace skinwbc::runtime

@@ -124,13 +124,13 @@ int main(int argc, char** argv) {
     if (with_cm) wait.attach(*cm_in);
     std::array<runtime::CycleBuffer<msg::ContactTorque>, kMaxExperts> cms;
     msg::ContactTorque cm_sample{};
-    msg::JointState st{}, incoming{};
+    runtime::PendingSample<msg::JointState> state;
     runtime::CycleBuffer<msg::ReferenceSample> refs;
     msg::ReferenceSample ref_in_sample{};
     msg::TorqueCommand cmd{};
     msg::TrackingReport report{};
     cmd.n_joints(static_cast<uint32_t>(n));
-    bool have_state = false, served_any = false;
+    bool served_any = false;
     std::uint64_t last_served = 0;
     double last_served_time = 0.0;
 
@@ -152,40 +152,31 @@ int main(int argc, char** argv) {
           }
         }
       }
-      while (state_in->take(incoming)) {
-        // A newer state arriving before the previous one was served: that
-        // cycle got no command from us.
-        if (have_state && incoming.cycle() != st.cycle()) node.count_missed();
-        st = incoming;
-        have_state = true;
-      }
-      if (!have_state) continue;
+      // A newer state arriving before the previous one was served: that
+      // cycle got no command from us.
+      node.count_missed(state.drain(*state_in));
+      if (!state.pending()) continue;
+      const msg::JointState& st = state.get();
       if (served_any && st.cycle() == last_served) {
         // The sim re-sent a state it is still waiting on: answer it again.
         cmd_out->write(cmd);
-        have_state = false;
+        state.clear();
         continue;
       }
-      const msg::ReferenceSample* match = refs.find(st.cycle());
-      if (match == nullptr && !lockstep) match = refs.latest_up_to(st.cycle());
+      const msg::ReferenceSample* match = refs.match(st.cycle(), lockstep);
       if (match == nullptr) continue;  // wait for it
-      const msg::JointTorques* tau_id = nullptr;
-      if (with_id) {
-        tau_id = ids.find(st.cycle());
-        if (tau_id == nullptr && !lockstep) tau_id = ids.latest_up_to(st.cycle());
-        if (tau_id == nullptr) continue;  // wait for it
-      }
+      const msg::JointTorques* tau_id = with_id ? ids.match(st.cycle(), lockstep) : nullptr;
+      if (with_id && tau_id == nullptr) continue;  // wait for it
       std::array<const msg::ContactTorque*, kMaxExperts> cm{};
       bool cm_missing = false;
       for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
-        cm[e] = cms[e].find(st.cycle());
-        if (cm[e] == nullptr && !lockstep) cm[e] = cms[e].latest_up_to(st.cycle());
+        cm[e] = cms[e].match(st.cycle(), lockstep);
         cm_missing = cm_missing || cm[e] == nullptr;
       }
       if (cm_missing) continue;  // wait for every expert of this cycle
       const msg::ReferenceSample& ref = *match;
       const auto t0 = monotonic_ns();
-      have_state = false;
+      state.clear();
       if (st.n_joints() != n || ref.n_joints() != n ||
           !control::all_finite(st.position().data(), n) ||
           !control::all_finite(st.velocity().data(), n) ||

@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "tests/support/alloc_counter.h"
 
 using skinwbc::runtime::CycleBuffer;
+using skinwbc::runtime::PendingSample;
 
 namespace {
 
@@ -48,6 +51,42 @@ TEST(CycleBuffer, StoreAndFindDoNotAllocate) {
     ASSERT_NE(b.find(k), nullptr);
   }
   EXPECT_EQ(guard.count(), 0u);
+}
+
+TEST(CycleBuffer, MatchIsExactInLockStepAndNewestUpToOtherwise) {
+  CycleBuffer<Sample, 4> b;
+  b.store({3, 3.0});
+  EXPECT_EQ(b.match(4, true), nullptr);
+  ASSERT_NE(b.match(4, false), nullptr);
+  EXPECT_EQ(b.match(4, false)->c, 3u);
+  ASSERT_NE(b.match(3, true), nullptr);
+}
+
+// A stand-in for runtime::Reader: take() pops queued samples.
+struct FakeReader {
+  std::vector<Sample> queue;
+  bool take(Sample& out) {
+    if (queue.empty()) return false;
+    out = queue.front();
+    queue.erase(queue.begin());
+    return true;
+  }
+};
+
+TEST(PendingSample, KeepsNewestAndCountsUnservedOnesAsMissed) {
+  PendingSample<Sample> p;
+  FakeReader r;
+  EXPECT_EQ(p.drain(r), 0u);
+  EXPECT_FALSE(p.pending());
+  r.queue = {{1, 0}, {2, 0}, {2, 0}, {3, 0}};  // 1 and 2 overtaken; 2 re-sent once
+  EXPECT_EQ(p.drain(r), 2u);
+  ASSERT_TRUE(p.pending());
+  EXPECT_EQ(p.get().c, 3u);
+  p.clear();
+  EXPECT_FALSE(p.pending());
+  r.queue = {{4, 0}};
+  EXPECT_EQ(p.drain(r), 0u);  // the served 3 is not missed
+  EXPECT_EQ(p.get().c, 4u);
 }
 
 }  // namespace
