@@ -324,6 +324,18 @@ double log_marginal_likelihood(const Eigen::MatrixXd& X, const Eigen::VectorXd& 
   return lml;
 }
 
+namespace {
+// Store the training inputs and both standardisations in `parts`; return the
+// standardised inputs.
+Eigen::MatrixXd standardise_training_data(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y,
+                                          GpModelParts& parts) {
+  parts.x = X;
+  column_stats(X, parts.x_mean, parts.x_std);
+  column_stats(Y, parts.y_mean, parts.y_std);
+  return standardise_inputs(X, parts.x_mean, parts.x_std);
+}
+}  // namespace
+
 GpModel GpModel::train(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y,
                        const TrainOptions& options, TrainReport* report) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -335,10 +347,7 @@ GpModel GpModel::train(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y,
     throw std::invalid_argument(os.str());
   }
   GpModelParts parts;
-  parts.x = X;
-  column_stats(X, parts.x_mean, parts.x_std);
-  column_stats(Y, parts.y_mean, parts.y_std);
-  const Eigen::MatrixXd xst = standardise_inputs(X, parts.x_mean, parts.x_std);
+  const Eigen::MatrixXd xst = standardise_training_data(X, Y, parts);
   const Eigen::Index n = X.rows();
   const Eigen::Index P = Y.cols();
 
@@ -385,10 +394,7 @@ GpModel GpModel::with_hyperparameters(const Eigen::MatrixXd& X, const Eigen::Mat
     throw std::invalid_argument(os.str());
   }
   GpModelParts parts;
-  parts.x = X;
-  column_stats(X, parts.x_mean, parts.x_std);
-  column_stats(Y, parts.y_mean, parts.y_std);
-  const Eigen::MatrixXd xst = standardise_inputs(X, parts.x_mean, parts.x_std);
+  const Eigen::MatrixXd xst = standardise_training_data(X, Y, parts);
   parts.alpha.resize(X.rows(), Y.cols());
   for (Eigen::Index p = 0; p < Y.cols(); ++p) {
     const SeArdHyper& h = hyper[static_cast<std::size_t>(p)];
