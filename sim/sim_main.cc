@@ -45,6 +45,7 @@ struct SimIo {
   msg::JointState st{};
   sim::SensorReading rd{};
   std::uint64_t cycle = 0;
+  std::uint64_t command_cycle = msg::kNoCommand;  // of the command in force
   sim::SkinModel* skin = nullptr;     // null: no sensors
   sim::FtSensor* ft = nullptr;
   runtime::AsyncWriter<msg::SkinFrame>* skin_out = nullptr;
@@ -68,6 +69,7 @@ struct SimIo {
       st.torque()[j] = rd.tau[j];
     }
     st.flags(hw.damping() ? kStateDamping : 0u);
+    st.command_cycle(hw.damping() ? msg::kNoCommand : command_cycle);
     resend();
     cycle_start_ns = last_publish_ns;
     if (skin != nullptr) publish_sensors();
@@ -212,6 +214,7 @@ int main(int argc, char** argv) {
         node.count_rejected();
         return false;
       }
+      io.command_cycle = c.cycle();
       return true;
     };
     auto advance = [&](std::int64_t latency_ns) {

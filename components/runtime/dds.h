@@ -144,8 +144,8 @@ template <typename T>
 class Reader {
  public:
   Reader(Participant& p, const std::string& topic_name, const char* qos_profile)
-      : topic_name_(topic_name) {
-    reader_ = p.subscriber()->create_datareader_with_profile(p.topic<T>(topic_name), qos_profile);
+      : topic_name_(topic_name), subscriber_(p.subscriber()) {
+    reader_ = subscriber_->create_datareader_with_profile(p.topic<T>(topic_name), qos_profile);
     if (reader_ == nullptr) {
       throw DdsError("cannot create reader on '" + topic_name + "' with profile '" +
                      qos_profile + "' (is it in the DDS profile file?)");
@@ -193,9 +193,20 @@ class Reader {
                                              : dds::StatusMask::none());
   }
   dds::DataReader* get() { return reader_; }
+  /// Delete the DataReader now, before the participant goes. Fast DDS calls
+  /// a listener with the reader's own mutex held, so once this returns no
+  /// callback is running or will run: an object that is the listener may
+  /// then be destroyed. Nothing else may be called afterwards.
+  void close() {
+    if (reader_ == nullptr) return;
+    reader_->set_listener(nullptr, dds::StatusMask::none());
+    subscriber_->delete_datareader(reader_);
+    reader_ = nullptr;
+  }
 
  private:
   std::string topic_name_;
+  dds::Subscriber* subscriber_ = nullptr;
   dds::DataReader* reader_ = nullptr;
   T scratch_{};
 };

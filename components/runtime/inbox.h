@@ -33,7 +33,9 @@ class Inbox : private dds::DataReaderListener {
     reader_.set_listener(this);
     drain();  // anything that arrived before the listener was set
   }
-  ~Inbox() override { reader_.set_listener(nullptr); }
+  // The reader goes first: a callback still running in Fast DDS's receive
+  // thread would otherwise use the ring and mutexes after they are gone.
+  ~Inbox() override { reader_.close(); }
   Inbox(const Inbox&) = delete;
   Inbox& operator=(const Inbox&) = delete;
 

@@ -10,6 +10,7 @@ namespace skinwbc::msg {
 inline constexpr unsigned kMaxJoints = SKINWBC_MAX_JOINTS;
 inline constexpr unsigned kMaxTaxels = SKINWBC_MAX_TAXELS;
 inline constexpr unsigned kNameLength = SKINWBC_NAME_LENGTH;
+inline constexpr unsigned long long kNoCommand = SKINWBC_NO_COMMAND;
 }  // namespace skinwbc::msg
 
 namespace skinwbc::runtime {
