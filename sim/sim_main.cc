@@ -5,7 +5,8 @@
 ///         skin_raw (SkinFrame), ft_raw (Wrench) — every cycle when
 ///         `sensors` is true: the forearm skin (384 taxels) and the F/T
 ///         sensor in the upper arm, from the Simbody contact with `obstacle`
-///         (docs/SIM_SENSORS.md)
+///         (docs/SIM_SENSORS.md); contact_truth (ContactTruth) — the
+///         ground truth of those contacts, for labels and evaluation only
 ///         status (ComponentStatus) — damping / waiting flags, rejected,
 ///         late and missed command counts, sensor-to-command latency
 ///
@@ -50,6 +51,8 @@ struct SimIo {
   sim::FtSensor* ft = nullptr;
   runtime::AsyncWriter<msg::SkinFrame>* skin_out = nullptr;
   runtime::AsyncWriter<msg::Wrench>* ft_out = nullptr;
+  runtime::AsyncWriter<msg::ContactTruth>* truth_out = nullptr;
+  msg::ContactTruth truth{};
   double dt = 0.001;
   msg::SkinFrame skin_frame{};
   msg::Wrench wrench{};
@@ -80,6 +83,7 @@ struct SimIo {
     const int n = std::min<int>(scene.num_obstacles(), static_cast<int>(contacts.size()));
     for (int i = 0; i < n; ++i) contacts[static_cast<std::size_t>(i)] = scene.contact(i);
     skin->update(dt, contacts.data(), n, taxels);
+    publish_truth(n);
     skin_frame.cycle(cycle);
     skin_frame.sim_time(hw.time());
     skin_frame.n_taxels(sim::SkinModel::kNumTaxels);
@@ -95,6 +99,32 @@ struct SimIo {
     wrench.sim_time(hw.time());
     wrench.stamp_ns(monotonic_ns());
     ft_out->write(wrench);
+  }
+  // Which obstacles touch the forearm, with what total force.
+  void publish_truth(int n) {
+    std::uint32_t mask = 0;
+    double fn = 0.0, strongest = 0.0;
+    std::array<double, 3> force{0.0, 0.0, 0.0}, point{0.0, 0.0, 0.0};
+    for (int i = 0; i < n; ++i) {
+      const auto& c = contacts[static_cast<std::size_t>(i)];
+      if (!c.in_contact) continue;
+      mask |= 1u << i;
+      fn += c.normal_force;
+      for (std::size_t k = 0; k < 3; ++k) force[k] += c.force_on_forearm_in_world[k];
+      if (c.normal_force >= strongest) {
+        strongest = c.normal_force;
+        point = c.point_in_forearm_frame;
+      }
+    }
+    truth.cycle(cycle);
+    truth.sim_time(hw.time());
+    truth.force(force);
+    truth.point(point);
+    truth.normal_force(fn);
+    truth.mask(mask);
+    truth.n_obstacles(static_cast<std::uint32_t>(n));
+    truth.stamp_ns(monotonic_ns());
+    truth_out->write(truth);
   }
   // Same sample again (same noise): a re-send must not change the data.
   void resend() {
@@ -155,7 +185,11 @@ int main(int argc, char** argv) {
         node.participant(), p.get_string("state_topic", "joint_state"), runtime::qos::kControl);
     std::unique_ptr<runtime::AsyncWriter<msg::SkinFrame>> skin_out;
     std::unique_ptr<runtime::AsyncWriter<msg::Wrench>> ft_out;
+    std::unique_ptr<runtime::AsyncWriter<msg::ContactTruth>> truth_out;
     if (sensors) {
+      truth_out = std::make_unique<runtime::AsyncWriter<msg::ContactTruth>>(
+          node.participant(), p.get_string("contact_truth_topic", "contact_truth"),
+          runtime::qos::kControl);
       skin_out = std::make_unique<runtime::AsyncWriter<msg::SkinFrame>>(
           node.participant(), p.get_string("skin_topic", "skin_raw"), runtime::qos::kControl);
       ft_out = std::make_unique<runtime::AsyncWriter<msg::Wrench>>(
@@ -190,6 +224,7 @@ int main(int argc, char** argv) {
     io.ft = ft.get();
     io.skin_out = skin_out.get();
     io.ft_out = ft_out.get();
+    io.truth_out = truth_out.get();
     io.dt = hc.dt;
     msg::TorqueCommand cmd{}, newest{};
     std::int64_t arrival = 0;

@@ -36,6 +36,8 @@ SKINWBC_MSG_TRAITS(SkinActivation);
 SKINWBC_MSG_TRAITS(ExpertActivation);
 SKINWBC_MSG_TRAITS(ContactTorque);
 SKINWBC_MSG_TRAITS(JointTorques);
+SKINWBC_MSG_TRAITS(ControlTerms);
+SKINWBC_MSG_TRAITS(ContactTruth);
 
 #undef SKINWBC_MSG_TRAITS
 

@@ -4,7 +4,9 @@
 ///         tau_id (JointTorques, modes pd_id, pd_id_cm),
 ///         tau_cm (ContactTorque from each of n_experts experts, mode pd_id_cm)
 /// Writes: torque_command (TorqueCommand) — one per joint-state cycle,
-///         tracking (TrackingReport) — every `report_every` cycles and at exit
+///         tracking (TrackingReport) — every `report_every` cycles and at exit,
+///         control_terms (ControlTerms) — each served cycle's τ_PD, τ_ID, τ_CM
+///         and u beside q, q_des (`publish_terms`, default true)
 ///
 ///   mode pd:     u = K_P (q_des − q) + K_D (q̇_des − q̇)     Calandra eq. (12) without τ_ID
 ///   mode pd_id:  u = τ_ID + K_P (q_des − q) + K_D (q̇_des − q̇)  Calandra eq. (12), τ_ID from
@@ -84,6 +86,7 @@ int main(int argc, char** argv) {
     const auto report_every =
         static_cast<std::uint64_t>(p.get_int("report_every", 500, 1, 1'000'000'000));
     const auto names = split_names(p.get_string("joint_names", ""), n);
+    const bool publish_terms = p.get_bool("publish_terms", true);
     auto state_in = node.reader<msg::JointState>(p.get_string("state_topic", "joint_state"),
                                                  runtime::qos::kControl);
     auto ref_in = node.reader<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
@@ -93,6 +96,11 @@ int main(int argc, char** argv) {
         node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
     auto report_out = std::make_unique<runtime::AsyncWriter<msg::TrackingReport, 4>>(
         node.participant(), p.get_string("tracking_topic", "tracking"), runtime::qos::kStatus);
+    std::unique_ptr<runtime::AsyncWriter<msg::ControlTerms>> terms_out;
+    if (publish_terms) {
+      terms_out = std::make_unique<runtime::AsyncWriter<msg::ControlTerms>>(
+          node.participant(), p.get_string("terms_topic", "control_terms"), runtime::qos::kControl);
+    }
     std::unique_ptr<runtime::Reader<msg::ContactTorque>> cm_in;
     if (with_cm) {
       cm_in = node.reader<msg::ContactTorque>(p.get_string("tau_cm_topic", "tau_cm"),
@@ -129,6 +137,8 @@ int main(int argc, char** argv) {
     msg::ReferenceSample ref_in_sample{};
     msg::TorqueCommand cmd{};
     msg::TrackingReport report{};
+    msg::ControlTerms terms{};
+    terms.n_joints(static_cast<uint32_t>(n));
     cmd.n_joints(static_cast<uint32_t>(n));
     bool served_any = false;
     std::uint64_t last_served = 0;
@@ -187,29 +197,41 @@ int main(int argc, char** argv) {
       }
       if (ref.cycle() != st.cycle()) node.count_late();
       double* tau = cmd.torque().data();
+      double* tau_pd = terms.tau_pd().data();
+      double* tau_id_term = terms.tau_id().data();
+      double* tau_cm = terms.tau_cm().data();
       pd.compute(ref.position().data(), ref.velocity().data(), st.position().data(),
-                 st.velocity().data(), tau);
+                 st.velocity().data(), tau_pd);
+      std::fill(tau_id_term, tau_id_term + n, 0.0);
+      std::fill(tau_cm, tau_cm + n, 0.0);
       if (tau_id != nullptr) {
         if (tau_id->n_joints() != n || !control::all_finite(tau_id->torque().data(), n)) {
           node.count_rejected();
           continue;
         }
-        for (std::size_t j = 0; j < n; ++j) tau[j] += tau_id->torque()[j];  // eq. (12)
+        std::copy(tau_id->torque().data(), tau_id->torque().data() + n, tau_id_term);
       }
       bool cm_bad = false;
+      std::uint32_t expert_mask = 0;
       for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
         if (cm[e]->active() == 0) continue;
         if (cm[e]->n_joints() != n || !control::all_finite(cm[e]->torque().data(), n)) {
           cm_bad = true;
           break;
         }
-        for (std::size_t j = 0; j < n; ++j) tau[j] += cm[e]->torque()[j];  // eqs. (6), (13)
+        for (std::size_t j = 0; j < n; ++j) tau_cm[j] += cm[e]->torque()[j];  // eqs. (6), (13)
+        expert_mask |= 1u << e;
       }
       if (cm_bad) {
         node.count_rejected();
         continue;
       }
-      for (std::size_t j = 0; j < n; ++j) tau[j] = std::clamp(tau[j], -tau_max[j], tau_max[j]);
+      bool clamped = false;
+      for (std::size_t j = 0; j < n; ++j) {
+        const double u = tau_pd[j] + tau_id_term[j] + tau_cm[j];  // eqs. (12), (13)
+        tau[j] = std::clamp(u, -tau_max[j], tau_max[j]);
+        clamped = clamped || tau[j] != u;
+      }
       if (!control::all_finite(tau, n)) {  // cannot happen with finite inputs; never send it
         node.count_rejected();
         continue;
@@ -219,6 +241,20 @@ int main(int argc, char** argv) {
       cmd.source_stamp_ns(st.stamp_ns());
       cmd.stamp_ns(monotonic_ns());
       cmd_out->write(cmd);
+      if (terms_out) {
+        terms.cycle(st.cycle());
+        terms.sim_time(st.sim_time());
+        std::copy_n(ref.position().data(), n, terms.q_des().data());
+        std::copy_n(st.position().data(), n, terms.q().data());
+        std::copy_n(ref.velocity().data(), n, terms.qd_des().data());
+        std::copy_n(st.velocity().data(), n, terms.qd().data());
+        std::copy_n(ref.acceleration().data(), n, terms.qdd_des().data());
+        std::copy_n(tau, n, terms.u().data());
+        terms.expert_mask(expert_mask);
+        terms.flags(clamped ? 1u : 0u);
+        terms.stamp_ns(monotonic_ns());
+        terms_out->write(terms);
+      }
       stats.add(ref.position().data(), st.position().data());
       if (st.cycle() % report_every == 0) {
         fill_report(stats, st.cycle(), st.sim_time(), report);

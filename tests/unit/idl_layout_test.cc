@@ -14,7 +14,7 @@ using AllTypes = ::testing::Types<msg::JointState, msg::TorqueCommand, msg::Refe
                                   msg::SkinFrame, msg::Wrench, msg::ComponentStatus,
                                   msg::TrackingReport, msg::SkinActivation,
                                   msg::ExpertActivation, msg::ContactTorque,
-                                  msg::JointTorques>;
+                                  msg::JointTorques, msg::ControlTerms, msg::ContactTruth>;
 TYPED_TEST_SUITE(IdlLayout, AllTypes);
 
 TYPED_TEST(IdlLayout, SizeofEqualsMaxCdrSize) {
