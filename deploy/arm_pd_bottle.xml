@@ -22,6 +22,8 @@
     <param name="expect_readers" value="2"/>
     <param name="obstacle" value="water_bottle_1l"/>
     <param name="sensors" value="true"/>
+    <!-- the skin and F/T readers: matched before cycle 0 -->
+    <param name="expect_sensor_readers" value="1"/>
   </component>
 
   <component name="trajectory" executable="skinwbc_trajectory_source">

@@ -157,6 +157,8 @@ int main(int argc, char** argv) {
     const std::string obstacle =
         p.get_choice("obstacle", "none", {"none", "water_bottle_1l", "bin_2l", "bin_1_3l"});
     const bool sensors = p.get_bool("sensors", false);
+    // Readers of skin_raw and of ft_raw to wait for before cycle 0.
+    const int sensor_readers = static_cast<int>(p.get_int("expect_sensor_readers", 0, 0, 64));
     const bool realtime = p.get_choice("mode", "lockstep", {"lockstep", "realtime"}) == "realtime";
     sim::ArmParams arm = sim::icub_left_arm();
     sim::HardwareConfig hc;
@@ -213,6 +215,12 @@ int main(int argc, char** argv) {
     }
 
     node.require(*state_out, expect_readers, "writer");
+    if (sensors) {
+      // In lock-step a reader that matches after cycle 0's skin or F/T
+      // sample went out never gets it, and the graph waits on it forever.
+      node.require(*skin_out, sensor_readers, "writer");
+      node.require(*ft_out, sensor_readers, "writer");
+    }
     if (!node.wait_for_peers()) return;
     const std::uint64_t last_cycle =
         duration > 0.0 ? static_cast<std::uint64_t>(std::llround(duration / hc.dt))

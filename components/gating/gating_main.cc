@@ -134,7 +134,11 @@ int main(int argc, char** argv) {
         node.count_rejected();
         continue;
       }
-      ea.mask(classifier->classify(x, features.size()));
+      // Skin still calibrating or F/T still taring: nothing to go on yet,
+      // so no expert (and the classifier's debouncing does not start).
+      const bool warming = (sk->flags() & msg::kSkinCalibrating) != 0 ||
+                           (wr->flags() & msg::kWrenchTaring) != 0;
+      ea.mask(warming ? 0u : classifier->classify(x, features.size()));
       ea.cycle(sk->cycle());
       ea.sim_time(sk->sim_time());
       ea.stamp_ns(monotonic_ns());

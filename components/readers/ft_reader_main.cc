@@ -29,6 +29,9 @@ int main(int argc, char** argv) {
     auto raw_in = node.reader<msg::Wrench>(p.get_string("raw_topic", "ft_raw"), runtime::qos::kControl);
     auto out = std::make_unique<runtime::AsyncWriter<msg::Wrench>>(
         node.participant(), p.get_string("ft_topic", "ft"), runtime::qos::kControl);
+    // Readers of the output to wait for before going active: in lock-step
+    // every consumer must have matched before cycle 0's sample goes out.
+    const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 1, 64));
     p.finish();
     try {
       fp.validate();  // combinations, e.g. cutoff below sample_rate / 2
@@ -38,7 +41,7 @@ int main(int argc, char** argv) {
     sensors::FtFilter filter(fp);
 
     node.require(*raw_in, 1, "reader");
-    node.require(*out, 1, "writer");
+    node.require(*out, expect_readers, "writer");
     if (!node.wait_for_peers()) return;
     node.set_state(runtime::LifecycleState::kActive);
 
@@ -67,7 +70,9 @@ int main(int argc, char** argv) {
           node.count_rejected();
           continue;
         }
-        if (verdict == sensors::FtVerdict::kTaring) continue;
+        // While taring the output is 0 and flagged so: in lock-step every
+        // cycle needs its sample downstream.
+        w.flags(verdict == sensors::FtVerdict::kTaring ? msg::kWrenchTaring : 0u);
         const auto& y = filter.wrench();
         for (int i = 0; i < 3; ++i) {
           w.force()[i] = y[i];

@@ -35,6 +35,9 @@ int main(int argc, char** argv) {
                                               runtime::qos::kControl);
     auto out = std::make_unique<runtime::AsyncWriter<msg::SkinActivation>>(
         node.participant(), p.get_string("skin_topic", "skin"), runtime::qos::kControl);
+    // Readers of the output to wait for before going active: in lock-step
+    // every consumer must have matched before cycle 0's sample goes out.
+    const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 1, 64));
     p.finish();
     try {
       fp.validate();  // combinations, e.g. full_scale > deadband
@@ -44,7 +47,7 @@ int main(int argc, char** argv) {
     sensors::SkinFilter filter(n, fp);
 
     node.require(*raw_in, 1, "reader");
-    node.require(*out, 1, "writer");
+    node.require(*out, expect_readers, "writer");
     if (!node.wait_for_peers()) return;
     node.set_state(runtime::LifecycleState::kActive);
 
@@ -69,7 +72,10 @@ int main(int argc, char** argv) {
           node.count_rejected();
           continue;
         }
-        if (verdict == sensors::SkinVerdict::kCalibrating) continue;
+        // While calibrating the activations are 0 and flagged so: in
+        // lock-step every cycle needs its sample downstream.
+        const bool calibrating = verdict == sensors::SkinVerdict::kCalibrating;
+        act.flags(calibrating ? msg::kSkinCalibrating : 0u);
         const auto& a = filter.activations();
         std::transform(a.begin(), a.end(), act.activation().begin(),
                        [](double v) { return static_cast<float>(v); });

@@ -11,6 +11,8 @@ inline constexpr unsigned kMaxJoints = SKINWBC_MAX_JOINTS;
 inline constexpr unsigned kMaxTaxels = SKINWBC_MAX_TAXELS;
 inline constexpr unsigned kNameLength = SKINWBC_NAME_LENGTH;
 inline constexpr unsigned long long kNoCommand = SKINWBC_NO_COMMAND;
+inline constexpr unsigned kSkinCalibrating = 1u;  // SkinActivation::flags
+inline constexpr unsigned kWrenchTaring = 1u;     // Wrench::flags (F/T reader output)
 }  // namespace skinwbc::msg
 
 namespace skinwbc::runtime {
