@@ -54,6 +54,7 @@ void GraphRunner::start() {
     ps.name = name;
     ps.executable = spec.executable;
     ps.args = {"--graph", graph_abs, "--name", name, "--domain", std::to_string(domain_)};
+    if (!options_.log_dir.empty()) ps.output_file = options_.log_dir + "/" + name + ".log";
     if (!options_.profile_path.empty()) {
       ps.args.push_back("--dds-profile");
       ps.args.push_back(options_.profile_path);

@@ -31,6 +31,7 @@ struct RunnerOptions {
   int domain = -1;             // < 0: the graph's own
   std::string profile_path;    // empty: the shipped profile
   std::vector<std::string> only;  // if not empty, start just these components
+  std::string log_dir;         // if set, each component's output goes to <log_dir>/<name>.log
 };
 
 using StatusMap = std::map<std::string, skinwbc::msg::ComponentStatus>;

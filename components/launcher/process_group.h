@@ -18,6 +18,7 @@ struct ProcessSpec {
   std::string name;                // component name, for messages
   std::string executable;          // absolute, relative with '/', or looked up
   std::vector<std::string> args;   // without argv[0]
+  std::string output_file;         // if set, stdout and stderr are appended to it
 };
 
 struct ProcessExit {

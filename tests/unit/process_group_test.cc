@@ -6,7 +6,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <filesystem>
 #include <thread>
 
@@ -15,8 +18,8 @@ namespace fs = std::filesystem;
 
 TEST(ProcessGroup, ReportsExitCodesAndStopsWhatRuns) {
   ProcessGroup g;
-  g.start({"quick", "/bin/sh", {"-c", "exit 3"}});
-  g.start({"long", "/bin/sleep", {"30"}});
+  g.start({"quick", "/bin/sh", {"-c", "exit 3"}, ""});
+  g.start({"long", "/bin/sleep", {"30"}, ""});
   std::vector<ProcessExit> exits;
   for (int i = 0; i < 2000 && exits.empty(); ++i) {
     exits = g.reap();
@@ -36,7 +39,7 @@ TEST(ProcessGroup, ReportsExitCodesAndStopsWhatRuns) {
 
 TEST(ProcessGroup, EscalatesToSigkill) {
   ProcessGroup g;
-  g.start({"stubborn", "/bin/sh", {"-c", "trap '' TERM; sleep 30"}});
+  g.start({"stubborn", "/bin/sh", {"-c", "trap '' TERM; sleep 30"}, ""});
   std::this_thread::sleep_for(std::chrono::milliseconds(100));  // let the trap be installed
   const auto stopped = g.stop_all(std::chrono::milliseconds(200));
   ASSERT_EQ(stopped.size(), 1u);
@@ -46,7 +49,7 @@ TEST(ProcessGroup, EscalatesToSigkill) {
 TEST(ProcessGroup, MissingExecutableIsAClearError) {
   ProcessGroup g;
   try {
-    g.start({"ghost", "skinwbc_no_such_program", {}});
+    g.start({"ghost", "skinwbc_no_such_program", {}, ""});
     FAIL() << "expected an error";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("skinwbc_no_such_program"), std::string::npos);
@@ -71,4 +74,23 @@ TEST(CleanStaleShm, RemovesOnlyUnusedFastDdsFiles) {
   EXPECT_TRUE(fs::exists(dir / "fastrtps_inuse"));
   ::close(held);
   fs::remove_all(dir);
+}
+
+TEST(ProcessGroup, SendsOutputToTheFileAsked) {
+  char tmpl[] = "/tmp/skinwbc_pg_XXXXXX";
+  const int fd = mkstemp(tmpl);
+  ASSERT_GE(fd, 0);
+  close(fd);
+  ProcessGroup g;
+  g.start({"talker", "/bin/sh", {"-c", "echo out; echo err >&2; exit 0"}, tmpl});
+  std::vector<ProcessExit> exits;
+  for (int i = 0; i < 200 && exits.empty(); ++i) {
+    exits = g.reap();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(exits.size(), 1u);
+  std::ifstream f(tmpl);
+  std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(all, "out\nerr\n");
+  std::remove(tmpl);
 }
