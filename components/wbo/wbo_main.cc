@@ -87,6 +87,9 @@ int main(int argc, char** argv) {
         static_cast<std::uint64_t>(p.get_int("report_every", 500, 1, 1'000'000'000));
     const auto names = split_names(p.get_string("joint_names", ""), n);
     const bool publish_terms = p.get_bool("publish_terms", true);
+    // Readers of control_terms to wait for before going active (a recorder
+    // that must not miss the first cycles); 0: none.
+    const int terms_readers = static_cast<int>(p.get_int("expect_terms_readers", 0, 0, 64));
     auto state_in = node.reader<msg::JointState>(p.get_string("state_topic", "joint_state"),
                                                  runtime::qos::kControl);
     auto ref_in = node.reader<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
@@ -119,6 +122,7 @@ int main(int argc, char** argv) {
     node.require(*ref_in, 1, "reader");
     node.require(*cmd_out, 1, "writer");
     if (with_id) node.require(*id_in, 1, "reader");
+    if (terms_out && terms_readers > 0) node.require(*terms_out, terms_readers, "writer");
     if (with_cm) node.require(*cm_in, static_cast<int>(n_experts), "reader");
     if (!node.wait_for_peers()) return;
     node.set_state(runtime::LifecycleState::kActive);
