@@ -48,6 +48,7 @@ add_subdirectory(common)
 add_subdirectory(gp)
 add_subdirectory(sensors)
 add_subdirectory(gating)
+add_subdirectory(id)
 
 # -- sensor readers (Calandra: skin and F/T pre-processing) -------------------
 add_executable(skinwbc_skin_reader readers/skin_reader_main.cc)
@@ -65,7 +66,8 @@ target_link_libraries(skinwbc_gating_classifier PRIVATE skinwbc_runtime skinwbc_
 # -- inverse dynamics (Calandra eq. 12's tau_ID) -------------------------------
 add_executable(skinwbc_id_model id/id_model_main.cc)
 skinwbc_target_defaults(skinwbc_id_model)
-target_link_libraries(skinwbc_id_model PRIVATE skinwbc_runtime skinwbc_control skinwbc_arm_model)
+target_link_libraries(skinwbc_id_model PRIVATE skinwbc_runtime skinwbc_control skinwbc_arm_rnea
+  skinwbc_gp skinwbc_id)
 
 # -- GP contact expert (Calandra eqs. 6, 9-10) -------------------------------
 add_executable(skinwbc_gp_expert gp/gp_expert_main.cc)

@@ -13,6 +13,12 @@ target_link_libraries(skinwbc_arm_model PUBLIC ${Simbody_LIBRARIES})
 target_compile_options(skinwbc_arm_model PRIVATE ${SKINWBC_WARNINGS})
 target_compile_features(skinwbc_arm_model PUBLIC cxx_std_17)
 
+# Allocation-free recursive Newton-Euler of the same chain (sim/arm_rnea.h):
+# the ID model's rigid-body tau_ID. Needs only ArmParams from the library above.
+add_library(skinwbc_arm_rnea STATIC arm_rnea.cc)
+target_link_libraries(skinwbc_arm_rnea PUBLIC skinwbc_arm_model Eigen3::Eigen)
+target_compile_options(skinwbc_arm_rnea PRIVATE ${SKINWBC_WARNINGS})
+
 # -- sim executable (lead) --
 add_library(skinwbc_arm_hardware STATIC arm_hardware.cc)
 target_link_libraries(skinwbc_arm_hardware PUBLIC skinwbc_arm_model skinwbc_arm_sensors)

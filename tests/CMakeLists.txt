@@ -26,6 +26,8 @@ skinwbc_unit_test(gating_test skinwbc_gating)
 skinwbc_unit_test(arm_hardware_test skinwbc_arm_hardware)
 skinwbc_unit_test(arm_model_test skinwbc_arm_model)
 skinwbc_unit_test(arm_sensors_test skinwbc_arm_sensors)
+skinwbc_unit_test(arm_rnea_test skinwbc_arm_rnea skinwbc_arm_model)
+skinwbc_unit_test(id_dataset_test skinwbc_id skinwbc_gp skinwbc_arm_rnea)
 
 # Multi-process integration tests: real executables, real DDS, the Simbody
 # sim. Each uses its own DDS domain; they run one at a time (RUN_SERIAL) so
