@@ -30,8 +30,13 @@ class Inbox : private dds::DataReaderListener {
  public:
   Inbox(Participant& p, const std::string& topic_name, const char* qos_profile)
       : reader_(p, topic_name, qos_profile) {
+    // Create an Inbox before its peers match (as every node does): a sample
+    // that arrives between this drain and set_listener() is only taken with
+    // the next one. The drain runs before the listener exists because Fast
+    // DDS calls the listener holding the reader's mutex: draining from here
+    // under a lock of ours while the listener waited for it deadlocked.
+    drain();
     reader_.set_listener(this);
-    drain();  // anything that arrived before the listener was set
   }
   // The reader goes first: a callback still running in Fast DDS's receive
   // thread would otherwise use the ring and mutexes after they are gone.
@@ -63,6 +68,18 @@ class Inbox : private dds::DataReaderListener {
     --count_;
     return true;
   }
+  /// Same, without the arrival time.
+  bool take(T& out) {
+    std::int64_t arrival = 0;
+    return take(out, arrival);
+  }
+  /// No more callbacks; what DDS still holds is queued now (in order: a
+  /// callback in flight holds the reader's mutex until it is done). For a
+  /// consumer that must get every sample before it closes (a recorder).
+  void stop_listening() {
+    reader_.set_listener(nullptr);
+    drain();
+  }
   /// Samples dropped because the consumer fell `Capacity` behind.
   std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
 
@@ -74,8 +91,9 @@ class Inbox : private dds::DataReaderListener {
 
   void on_data_available(dds::DataReader*) override { drain(); }
 
+  // Called from the constructor (no listener yet) or from the listener,
+  // which Fast DDS serialises by the reader's mutex: never concurrently.
   void drain() {
-    std::lock_guard<std::mutex> take_lock(take_mu_);
     while (reader_.take(scratch_)) {
       const std::int64_t now = monotonic_ns();
       {
@@ -95,7 +113,6 @@ class Inbox : private dds::DataReaderListener {
   }
 
   Reader<T> reader_;
-  std::mutex take_mu_;  // drain() from the constructor and the listener
   std::mutex mu_;
   std::condition_variable cv_;
   std::array<Entry, Capacity> ring_{};
