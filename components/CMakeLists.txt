@@ -48,6 +48,7 @@ add_subdirectory(common)
 add_subdirectory(gp)
 add_subdirectory(sensors)
 add_subdirectory(gating)
+add_subdirectory(recorder)
 add_subdirectory(id)
 
 # -- sensor readers (Calandra: skin and F/T pre-processing) -------------------
@@ -81,4 +82,5 @@ target_link_libraries(skinwbc_tools PUBLIC Eigen3::Eigen)
 
 add_executable(skinwbc_train tools/train_main.cc)
 skinwbc_target_defaults(skinwbc_train)
-target_link_libraries(skinwbc_train PRIVATE skinwbc_tools skinwbc_gp CLI11::CLI11)
+target_link_libraries(skinwbc_train PRIVATE skinwbc_tools skinwbc_gp skinwbc_gating skinwbc_recording
+  CLI11::CLI11)

@@ -26,6 +26,8 @@ skinwbc_unit_test(gating_test skinwbc_gating)
 skinwbc_unit_test(arm_hardware_test skinwbc_arm_hardware)
 skinwbc_unit_test(arm_model_test skinwbc_arm_model)
 skinwbc_unit_test(arm_sensors_test skinwbc_arm_sensors)
+skinwbc_unit_test(recording_test skinwbc_recording)
+target_compile_definitions(recording_test PRIVATE SKINWBC_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/skinwbc.idl")
 skinwbc_unit_test(arm_rnea_test skinwbc_arm_rnea skinwbc_arm_model)
 skinwbc_unit_test(id_dataset_test skinwbc_id skinwbc_gp skinwbc_arm_rnea)
 
@@ -60,3 +62,7 @@ target_compile_definitions(bottle_graph_test PRIVATE
 skinwbc_integration_test(pd_id_test)
 skinwbc_integration_test(gp_expert_test skinwbc_gp)
 skinwbc_integration_test(wbo_modes_test)
+skinwbc_integration_test(record_test skinwbc_recording skinwbc_gating)
+target_compile_definitions(record_test PRIVATE
+  SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")
+add_dependencies(record_test skinwbc_record skinwbc_recording_tool)
