@@ -77,11 +77,21 @@ TEST_F(Readers, SkinReaderCalibratesCleansAndRejectsWrongLength) {
     raw.write(f);
     ++cycle;
   };
-  for (int k = 0; k < 5; ++k) send();  // calibration: nothing comes out
+  // Calibration: each frame comes out flagged, with no activation, so a
+  // lock-step graph still gets one sample per cycle.
   msg::SkinActivation a{};
+  for (std::uint64_t k = 0; k < 5; ++k) {
+    send();
+    ASSERT_TRUE(wait_take(out, a, Ms(10000)));
+    EXPECT_EQ(a.cycle(), k);
+    EXPECT_EQ(a.flags() & msg::kSkinCalibrating, msg::kSkinCalibrating) << "frame " << k;
+    EXPECT_EQ(a.active(), 0u);
+    EXPECT_EQ(a.sum(), 0.0);
+  }
   send();  // cycle 5: the first cleaned frame, all at baseline
   ASSERT_TRUE(wait_take(out, a, Ms(10000)));
   EXPECT_EQ(a.cycle(), 5u);
+  EXPECT_EQ(a.flags(), 0u);
   EXPECT_EQ(a.n_taxels(), static_cast<std::uint32_t>(kTaxels));
   EXPECT_EQ(a.active(), 0u);
 
@@ -135,11 +145,20 @@ TEST_F(Readers, FtReaderTaresFiltersAndRejectsNaN) {
     w.cycle(cycle++);
     raw.write(w);
   };
-  for (int k = 0; k < 5; ++k) send(0.0);  // tare
+  // Tare: each sample comes out flagged and zero (one per cycle for a
+  // lock-step graph).
   msg::Wrench y{};
+  for (std::uint64_t k = 0; k < 5; ++k) {
+    send(0.0);
+    ASSERT_TRUE(wait_take(out, y, Ms(10000)));
+    EXPECT_EQ(y.cycle(), k);
+    EXPECT_EQ(y.flags() & msg::kWrenchTaring, msg::kWrenchTaring) << "sample " << k;
+    EXPECT_EQ(y.force()[2], 0.0);
+  }
   send(0.0);
   ASSERT_TRUE(wait_take(out, y, Ms(10000)));
   EXPECT_EQ(y.cycle(), 5u);
+  EXPECT_EQ(y.flags(), 0u);
   for (int i = 0; i < 3; ++i) {
     EXPECT_NEAR(y.force()[i], 0.0, 1e-12);
     EXPECT_NEAR(y.torque()[i], 0.0, 1e-12);
