@@ -75,8 +75,12 @@
 
     <!-- Per-cycle loop data (joint state, commands, references, sensors):
          reliable so lock-step never loses a step, volatile (a late joiner
-         wants the next cycle, not old ones), shallow history, over the
-         shared-memory transport.
+         wants the next cycle, not old ones), over the shared-memory
+         transport. A history of 64 samples: the lock-step loop itself never
+         has more than a cycle in flight, but a consumer outside it (a
+         recorder, the gating in a PD+ID run) that falls up to 64 cycles
+         behind for a moment must lose nothing; with 8, a 2-core machine
+         under load lost cycles of a recording.
 
          Data sharing is OFF although every type qualifies for it (fixed
          size, plain): with Fast DDS 2.9.1, SIGKILLing a process while it
@@ -89,7 +93,7 @@
       <topic>
         <historyQos>
           <kind>KEEP_LAST</kind>
-          <depth>8</depth>
+          <depth>64</depth>
         </historyQos>
       </topic>
       <qos>
@@ -116,7 +120,7 @@
       <topic>
         <historyQos>
           <kind>KEEP_LAST</kind>
-          <depth>8</depth>
+          <depth>64</depth>
         </historyQos>
       </topic>
       <qos>

@@ -17,6 +17,8 @@
 ///               which must have 2R + 2 features.
 /// In `sync = lockstep` a skin sample waits for the wrench of its cycle;
 /// in `sync = latest` it uses the newest wrench up to its cycle.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
 #include <vector>
@@ -94,57 +96,81 @@ int main(int argc, char** argv) {
     runtime::InputWait wait(node.shutdown_guard());
     wait.attach(*skin_in);
     wait.attach(*ft_in);
-    runtime::CycleBuffer<msg::Wrench, 16> wrenches;
-    runtime::CycleBuffer<msg::SkinActivation, 4> pending;  // skin waiting for its wrench
+    runtime::CycleBuffer<msg::Wrench, 64> wrenches;
+    // Skin samples waiting for their wrench, oldest first: every cycle is
+    // classified, in order, even when this process falls behind the sim.
+    constexpr std::size_t kQueue = 64;
+    std::array<msg::SkinActivation, kQueue> queue{};
+    std::size_t head = 0, queued = 0;
+    std::uint64_t newest_wrench = 0;
+    bool any_wrench = false;
     msg::Wrench w{};
     msg::SkinActivation s{};
     msg::ExpertActivation ea{};
     ea.n_experts(static_cast<std::uint32_t>(classifier->num_experts()));
     std::vector<double> act(n_taxels, 0.0);
-    bool have_pending = false;
-    std::uint64_t pending_cycle = 0;
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
         continue;
       }
-      while (ft_in->take(w)) wrenches.store(w);
+      while (ft_in->take(w)) {
+        wrenches.store(w);
+        newest_wrench = any_wrench ? std::max(newest_wrench, w.cycle()) : w.cycle();
+        any_wrench = true;
+      }
       while (skin_in->take(s)) {
         if (s.n_taxels() != n_taxels) {
           node.count_rejected();
           continue;
         }
-        pending.store(s);
-        have_pending = true;
-        pending_cycle = s.cycle();
+        if (queued == kQueue) {  // 64 cycles behind: the oldest is given up
+          head = (head + 1) % kQueue;
+          --queued;
+          node.count_missed();
+        }
+        queue[(head + queued) % kQueue] = s;
+        ++queued;
       }
-      if (!have_pending) continue;
-      const msg::SkinActivation* sk = pending.find(pending_cycle);
-      const msg::Wrench* wr = wrenches.match(pending_cycle, lockstep);
-      if (sk == nullptr || wr == nullptr) continue;  // wait for the wrench
-      have_pending = false;
-      const auto t0 = monotonic_ns();
-      for (std::size_t i = 0; i < n_taxels; ++i) act[i] = sk->activation()[i];
-      const double f[3] = {wr->force()[0], wr->force()[1], wr->force()[2]};
-      const double t[3] = {wr->torque()[0], wr->torque()[1], wr->torque()[2]};
-      const double* x = nullptr;
-      try {
-        x = features.compute(act.data(), n_taxels, f, t);
-      } catch (const std::invalid_argument&) {  // NaN or wrong size: never passed on
-        node.count_rejected();
-        continue;
+      while (queued > 0) {
+        const msg::SkinActivation& sk = queue[head];
+        const msg::Wrench* wr = wrenches.match(sk.cycle(), lockstep);
+        if (wr == nullptr) {
+          // Its wrench may still come, unless newer ones already did.
+          if (!any_wrench || newest_wrench <= sk.cycle()) break;
+          node.count_missed();
+          head = (head + 1) % kQueue;
+          --queued;
+          continue;
+        }
+        const auto t0 = monotonic_ns();
+        for (std::size_t i = 0; i < n_taxels; ++i) act[i] = sk.activation()[i];
+        const double f[3] = {wr->force()[0], wr->force()[1], wr->force()[2]};
+        const double t[3] = {wr->torque()[0], wr->torque()[1], wr->torque()[2]};
+        const double* x = nullptr;
+        bool bad = false;
+        try {
+          x = features.compute(act.data(), n_taxels, f, t);
+        } catch (const std::invalid_argument&) {  // NaN or wrong size: never passed on
+          node.count_rejected();
+          bad = true;
+        }
+        if (!bad) {
+          // Skin still calibrating or F/T still taring: nothing to go on
+          // yet, so no expert (and the classifier's debouncing does not start).
+          const bool warming = (sk.flags() & msg::kSkinCalibrating) != 0 ||
+                               (wr->flags() & msg::kWrenchTaring) != 0;
+          ea.mask(warming ? 0u : classifier->classify(x, features.size()));
+          ea.cycle(sk.cycle());
+          ea.sim_time(sk.sim_time());
+          ea.stamp_ns(monotonic_ns());
+          out->write(ea);
+          const auto t1 = monotonic_ns();
+          node.cycle_done(sk.cycle(), sk.sim_time(), t1 - t0, t1 - sk.stamp_ns());
+        }
+        head = (head + 1) % kQueue;
+        --queued;
       }
-      // Skin still calibrating or F/T still taring: nothing to go on yet,
-      // so no expert (and the classifier's debouncing does not start).
-      const bool warming = (sk->flags() & msg::kSkinCalibrating) != 0 ||
-                           (wr->flags() & msg::kWrenchTaring) != 0;
-      ea.mask(warming ? 0u : classifier->classify(x, features.size()));
-      ea.cycle(sk->cycle());
-      ea.sim_time(sk->sim_time());
-      ea.stamp_ns(monotonic_ns());
-      out->write(ea);
-      const auto t1 = monotonic_ns();
-      node.cycle_done(sk->cycle(), sk->sim_time(), t1 - t0, t1 - sk->stamp_ns());
     }
   });
 }

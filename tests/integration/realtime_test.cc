@@ -64,7 +64,7 @@ TEST(RealTime, WatchdogDampsWatchdogTimeoutAfterTheLastCommand) {
   // Each state carries the cycle of the command applied over its step; the
   // watchdog counts from the step at which the last command took effect,
   // which under load can be many cycles after the state that command
-  // answered. The control QoS keeps the last 8 samples, so a stall of this
+  // answered. The control QoS keeps the last 64 samples, so a stall of this
   // process can lose states; where one is lost the moment is known to lie
   // between the states seen either side of the gap.
   constexpr double kSettled = 0.2;
