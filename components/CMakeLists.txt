@@ -84,3 +84,4 @@ add_executable(skinwbc_train tools/train_main.cc)
 skinwbc_target_defaults(skinwbc_train)
 target_link_libraries(skinwbc_train PRIVATE skinwbc_tools skinwbc_gp skinwbc_gating skinwbc_recording
   CLI11::CLI11)
+add_subdirectory(experiment)

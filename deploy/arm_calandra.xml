@@ -1,0 +1,88 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  The full mixture-of-contacts graph of Calandra et al. on the iCub arm, in
+  lock-step: sim (with the forearm skin, the upper-arm F/T sensor and an
+  obstacle), trajectory source, the two sensor readers, the gating
+  classifier, one GP contact expert, the ID model and the whole-body
+  optimizer running u = tau_ID + tau_PD + tau_CM (eq. 13).
+
+  It is the base graph of the experiment (`skinwbc_experiment calandra`),
+  which edits the parameters of each run (controller mode, ID model,
+  obstacle, seed, model files) and drops the components a run does not use.
+  Run by hand it needs a contact model first:
+
+    skinwbc_experiment calandra            # trains one, then runs Tables I-III
+
+  Joint order everywhere: shoulder_pitch, shoulder_roll, shoulder_yaw, elbow.
+  The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).
+-->
+<graph name="arm_calandra" domain="21">
+  <component name="sim" executable="skinwbc_sim">
+    <param name="robot" value="icub_arm"/>
+    <param name="mode" value="lockstep"/>
+    <param name="dt" value="0.001"/>
+    <param name="duration" value="10"/>
+    <param name="seed" value="1"/>
+    <param name="watchdog_timeout" value="0.05"/>
+    <!-- joint_state readers: trajectory, wbo, id_model, gp_expert -->
+    <param name="expect_readers" value="4"/>
+    <param name="obstacle" value="water_bottle_1l"/>
+    <param name="sensors" value="true"/>
+    <!-- the skin and F/T readers: matched before cycle 0 -->
+    <param name="expect_sensor_readers" value="1"/>
+  </component>
+
+  <component name="trajectory" executable="skinwbc_trajectory_source">
+    <param name="n_joints" value="4"/>
+    <!-- rad; centre = the sim's initial posture -->
+    <param name="center" value="-0.5235988 0.5235988 0.0 0.7853982"/>
+    <param name="amplitude" value="0.35 0.35 0.45 0.45"/>
+    <param name="frequency" value="0.4 0.3 0.5 0.4"/>
+    <param name="phase" value="0 0 0 0"/>
+    <param name="ramp_time" value="1.0"/>
+  </component>
+
+  <component name="wbo" executable="skinwbc_wbo">
+    <param name="mode" value="pd_id_cm"/>
+    <param name="n_experts" value="1"/>
+    <param name="sync" value="lockstep"/>
+    <param name="n_joints" value="4"/>
+    <param name="kp" value="40 40 20 20"/>
+    <param name="kd" value="1.0 1.0 0.3 0.4"/>
+    <param name="tau_max" value="84 84 34 20"/>
+    <param name="joint_names" value="shoulder_pitch,shoulder_roll,shoulder_yaw,elbow"/>
+    <param name="report_every" value="500"/>
+  </component>
+
+  <!-- The robot's CAD is 20 % off in every mass and inertia, as real ones are. -->
+  <component name="id_model" executable="skinwbc_id_model">
+    <param name="model" value="rigid_body"/>
+    <param name="mass_scale" value="1.2"/>
+  </component>
+
+  <component name="skin_reader" executable="skinwbc_skin_reader">
+    <param name="n_taxels" value="384"/>
+  </component>
+
+  <component name="ft_reader" executable="skinwbc_ft_reader">
+    <param name="cutoff" value="30"/>
+  </component>
+
+  <component name="gating" executable="skinwbc_gating_classifier">
+    <param name="mode" value="threshold"/>
+    <param name="n_regions" value="1"/>
+    <param name="n_experts" value="1"/>
+    <param name="expert_region" value="0"/>
+    <param name="on_threshold" value="1.0"/>
+    <param name="off_threshold" value="0.5"/>
+    <param name="min_on_frames" value="20"/>
+    <param name="min_off_frames" value="50"/>
+    <param name="expect_readers" value="1"/>
+  </component>
+
+  <component name="expert0" executable="skinwbc_gp_expert">
+    <param name="expert_id" value="0"/>
+    <param name="input" value="q_force"/>
+    <param name="model" value="contact_model.gp"/>
+  </component>
+</graph>
