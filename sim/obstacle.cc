@@ -238,24 +238,32 @@ class ObstacleContactForce : public SimTK::Force::Custom::Implementation {
   int n_support_ = 0;
 };
 
-ObstacleParams placed(ObstacleParams p) {
+ObstacleParams placed(ObstacleParams p, double x = kObstacleX) {
   const double inner_half_width =
       p.shape == ObstacleShape::kCylinder ? p.radius : p.half_sizes[1];
-  p.position_xy = {kObstacleX, kObstacleInnerY - inner_half_width};
+  p.position_xy = {x, kObstacleInnerY - inner_half_width};
   return p;
 }
+
+// A bin is longer along the arm than the bottle is wide: centred at
+// kObstacleX its far end reached the hand (x ≈ −0.23 at the outward swing),
+// which met it first, off the skin (contact at z ≈ 0.19 m of the forearm
+// frame, the skin ends at 0.14). Narrow side to the arm and 2 cm towards
+// the elbow, its face spans x = −0.21 … −0.09, under the skinned forearm.
+constexpr double kBinX = -0.12;
 
 ObstacleParams bin(const std::string& name, double water_kg) {
   ObstacleParams p;
   p.name = name;
-  // ASSUMPTION: a small household plastic bin, 0.18 × 0.14 × 0.15 m outside
-  // (3.8 L), 0.2 kg empty; the paper gives only the water volume.
+  // ASSUMPTION: a small household plastic bin, 0.12 × 0.18 × 0.15 m outside
+  // (3.2 L), narrow side towards the arm, 0.2 kg empty; the paper gives only
+  // the water volume.
   p.mass = water_kg + 0.2;
   p.shape = ObstacleShape::kBox;
-  p.half_sizes = {0.09, 0.07, 0.075};
+  p.half_sizes = {0.06, 0.09, 0.075};
   p.static_friction = 0.4;  // polypropylene on a wooden/laminate table
   p.dynamic_friction = 0.3;
-  return placed(p);
+  return placed(p, kBinX);
 }
 
 }  // namespace
