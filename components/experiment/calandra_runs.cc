@@ -181,6 +181,8 @@ RunData run_graph(const Options& o, const RunSpec& run) {
   auto terms_in = std::make_unique<runtime::Inbox<msg::ControlTerms, 4096>>(
       part, "control_terms", runtime::qos::kControl);
   auto ft_in = std::make_unique<runtime::Inbox<msg::Wrench, 4096>>(part, "ft", runtime::qos::kControl);
+  auto truth_in = std::make_unique<runtime::Inbox<msg::ContactTruth, 4096>>(
+      part, "contact_truth", runtime::qos::kControl);
   auto experts_in = std::make_unique<runtime::Inbox<msg::ExpertActivation, 4096>>(
       part, "experts", runtime::qos::kControl);
   runtime::Reader<msg::TrackingReport> tracking(part, "tracking", runtime::qos::kStatus);
@@ -199,6 +201,10 @@ RunData run_graph(const Options& o, const RunSpec& run) {
     while (ft_in->take(w, t)) data.ft.push_back(w);
     msg::ExpertActivation e{};
     while (experts_in->take(e, t)) data.experts.push_back(e);
+    msg::ContactTruth c_truth{};
+    while (truth_in->take(c_truth, t)) {
+      if (c_truth.mask() != 0) data.contact_cycles.push_back(c_truth.cycle());
+    }
     while (tracking.take(report)) {
       if (report.samples() >= best.samples()) best = report;
     }
@@ -259,17 +265,28 @@ RunData run_graph(const Options& o, const RunSpec& run) {
   trim(data.terms);
   trim(data.ft);
   trim(data.experts);
-  std::vector<std::uint8_t> seen(n_cycles, 0);
-  std::array<double, kJoints> sum{};
-  std::size_t have = 0;
+  std::vector<std::uint8_t> seen(n_cycles, 0), touching(n_cycles, 0);
+  for (std::uint64_t c : data.contact_cycles) {
+    if (c < n_cycles) touching[static_cast<std::size_t>(c)] = 1;
+  }
+  std::array<double, kJoints> sum{}, sum_contact{};
+  std::size_t have = 0, have_contact = 0;
   for (const auto& t : data.terms) {
     const auto k = static_cast<std::size_t>(t.cycle());
     if (k >= n_cycles || seen[k] != 0) continue;
     seen[k] = 1;
     ++have;
+    have_contact += touching[k];
     for (std::size_t j = 0; j < static_cast<std::size_t>(kJoints); ++j) {
-      sum[j] += std::abs(t.q_des()[j] - t.q()[j]);
+      const double e = std::abs(t.q_des()[j] - t.q()[j]);
+      sum[j] += e;
+      if (touching[k] != 0) sum_contact[j] += e;
     }
+  }
+  data.touching_cycles = have_contact;
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kJoints); ++j) {
+    data.mean_abs_contact_deg[j] =
+        have_contact > 0 ? sum_contact[j] / static_cast<double>(have_contact) * 180.0 / M_PI : 0.0;
   }
   data.served = best.samples();
   data.complete = have == n_cycles;

@@ -54,6 +54,11 @@ struct RunData {
   std::vector<msg::ControlTerms> terms;
   std::vector<msg::Wrench> ft;
   std::vector<msg::ExpertActivation> experts;
+  /// Cycles the sim's ground truth shows an obstacle touching the forearm,
+  /// and the mean |e| over those of them (degrees; 0 if none).
+  std::vector<std::uint64_t> contact_cycles;
+  std::size_t touching_cycles = 0;
+  std::array<double, kJoints> mean_abs_contact_deg{};
   std::uint64_t served = 0;  // cycles in the optimizer's final report
   bool complete = false;     // every cycle 0 … N−1 of the terms recorded
   std::size_t missing_ft = 0, missing_experts = 0;  // cycles 0 … N−1 not recorded

@@ -72,6 +72,10 @@ struct Controller {
 
 struct Condition {
   std::vector<experiment::TableRow> rows;
+  // Mean |e| over the cycles the obstacle touches the forearm (the sim's
+  // ground truth): where the contact model can act at all.
+  std::vector<experiment::TableRow> contact_rows;
+  std::size_t touching_cycles = 0;  // of the last run, for the caption
   std::vector<experiment::SeriesAverage> series;
 };
 
@@ -79,9 +83,10 @@ Condition run_condition(const Options& o, const std::string& name, const std::st
                         const std::vector<Controller>& controllers) {
   Condition c;
   const auto cycles = static_cast<std::size_t>(std::llround(o.duration / kDt)) + 1;
-  std::vector<experiment::RowBuilder> rows;
+  std::vector<experiment::RowBuilder> rows, contact_rows;
   for (const auto& ctl : controllers) {
     rows.emplace_back(ctl.label);
+    contact_rows.emplace_back(ctl.label);
     c.series.emplace_back(cycles, kDt);
   }
   for (int rep = 1; rep <= o.reps; ++rep) {
@@ -94,6 +99,8 @@ Condition run_condition(const Options& o, const std::string& name, const std::st
       s.tag = tag;
       const RunData d = run_graph(o, s);
       rows[i].add(d.mean_abs_deg);
+      if (d.touching_cycles > 0) contact_rows[i].add(d.mean_abs_contact_deg);
+      c.touching_cycles = d.touching_cycles;
       c.series[i].add_run(d.terms);
       std::printf("  %-28s mean|e| deg %6.2f %6.2f %6.2f %6.2f   (%zu cycles recorded%s, %.1f s)\n",
                   tag, d.mean_abs_deg[0], d.mean_abs_deg[1], d.mean_abs_deg[2], d.mean_abs_deg[3],
@@ -102,6 +109,7 @@ Condition run_condition(const Options& o, const std::string& name, const std::st
     }
   }
   for (const auto& r : rows) c.rows.push_back(r.row());
+  for (const auto& r : contact_rows) c.contact_rows.push_back(r.row());
   return c;
 }
 
@@ -157,6 +165,19 @@ std::string verdicts(const std::vector<experiment::TableRow>& rows, std::size_t 
     s += buf;
   }
   return s;
+}
+
+// The same comparison over the cycles the obstacle touches the forearm.
+void print_contact(const Condition& c, std::string& md) {
+  if (c.contact_rows.empty() || c.contact_rows[0].repetitions == 0) return;
+  char caption[200];
+  std::snprintf(caption, sizeof caption,
+                "During contact: mean tracking error (degrees) over the cycles the obstacle "
+                "touches the forearm (%zu of the last run's).",
+                c.touching_cycles);
+  std::printf("\n%s\n%s", experiment::format_table(caption, c.contact_rows, false).c_str(),
+              verdicts(c.contact_rows, 2, 1).c_str());
+  md += std::string(caption) + "\n\n" + experiment::format_markdown_table(c.contact_rows) + "\n";
 }
 
 int run(const Options& o_in) {
@@ -286,6 +307,7 @@ int run(const Options& o_in) {
     std::printf("\n%s\n%s", experiment::format_table(caption, c.rows, false).c_str(),
                 verdicts(c.rows, 2, 1).c_str());
     md += "## Table II: 1 L water bottle\n\n" + experiment::format_markdown_table(c.rows) + "\n";
+    print_contact(c, md);
     for (int j : {1, 2}) {
       plot(o, c, {0, 1, 2}, j, Quantity::kError,
            std::string("fig6_error_") + kJointFile[j] + "_bottle.svg",
@@ -313,6 +335,7 @@ int run(const Options& o_in) {
                 verdicts(c.rows, 2, 1).c_str());
     md += "## Table III: novel obstacle (bin with 1.3 L)\n\n" +
           experiment::format_markdown_table(c.rows) + "\n";
+    print_contact(c, md);
     plot(o, c, {0, 1, 2}, 1, Quantity::kError, "fig8_error_shoulder_roll_novel.svg",
          "Fig. 8: tracking error, shoulder roll, novel obstacle (1.3 L bin)");
   }
