@@ -175,6 +175,12 @@ RunData run_graph(const Options& o, const RunSpec& run) {
   ro.graph_path = graph_path;
   ro.domain = o.domain;
   ro.log_dir = log_dir;
+  // Declared before the runner, so it runs after the runner (and with it
+  // this process's participant) is gone: the shared-memory files Fast DDS
+  // leaves behind are removed once nobody maps them.
+  struct CleanShm {
+    ~CleanShm() { launcher::clean_stale_shm(); }
+  } clean_shm;
   launcher::GraphRunner runner(ro);
   auto& part = runner.participant();
   // Fed by Fast DDS's receive thread; drained while the run goes on.
