@@ -10,6 +10,7 @@ packages=(
   libeigen3-dev libtinyxml2-dev libcli11-dev liblbfgspp-dev libsvm-dev
   libgtest-dev libbenchmark-dev
   procps iproute2                             # pgrep in tests; netns for multi-host tests
+  python3-sklearn                             # GP benchmark peer
 )
 
 missing=()

@@ -107,9 +107,65 @@ void fill_kernel(const Eigen::MatrixXd& z, double sf2, double diag_extra, Eigen:
   }
 }
 
+/// Lower triangles up to this size are inverted / multiplied directly; larger
+/// ones are split in halves so the work goes to Eigen's blocked triangular
+/// products (the LAPACK dtrtri / dlauum recursions).
+constexpr Eigen::Index kRecursionBase = 96;
+
+/// In place: the lower triangle of T (lower-triangular, non-singular) becomes
+/// that of T⁻¹; the strict upper triangle is neither read nor written. n³/3
+/// flops:  [A 0; B C]⁻¹ = [A⁻¹ 0; −C⁻¹ B A⁻¹  C⁻¹].  `tmp` is scratch of at
+/// least ⌈n/2⌉ × ⌊n/2⌋, reused across calls so the objective does not
+/// allocate (and page-fault) matrices of n²/4 doubles per evaluation.
+void invert_lower(Eigen::Ref<Eigen::MatrixXd> T, Eigen::MatrixXd& tmp) {
+  const Eigen::Index n = T.rows();
+  if (n <= kRecursionBase) {
+    auto inv = tmp.topLeftCorner(n, n);
+    inv.setIdentity();
+    T.triangularView<Eigen::Lower>().solveInPlace(inv);
+    T.triangularView<Eigen::Lower>() = inv;
+    return;
+  }
+  const Eigen::Index m = n / 2;
+  auto A = T.topLeftCorner(m, m);
+  auto B = T.bottomLeftCorner(n - m, m);
+  auto C = T.bottomRightCorner(n - m, n - m);
+  C.triangularView<Eigen::Lower>().solveInPlace(B);  // B ← C⁻¹ B, C still the factor
+  invert_lower(A, tmp);
+  invert_lower(C, tmp);
+  auto cba = tmp.topLeftCorner(n - m, m);
+  cba.noalias() = B * A.triangularView<Eigen::Lower>();  // C⁻¹ B A⁻¹
+  B = -cba;
+}
+
+/// In place: for lower-triangular X, the lower triangle of X becomes that of
+/// the symmetric XᵀX; the strict upper triangle is neither read nor written.
+/// n³/3 flops, with X = [P 0; Q R]:  XᵀX = [PᵀP + QᵀQ  QᵀR; RᵀQ  RᵀR].
+/// `tmp` as for invert_lower().
+void lower_gram_in_place(Eigen::Ref<Eigen::MatrixXd> X, Eigen::MatrixXd& tmp) {
+  const Eigen::Index n = X.rows();
+  if (n <= kRecursionBase) {
+    auto g = tmp.topLeftCorner(n, n);
+    g = X.triangularView<Eigen::Lower>();
+    X.triangularView<Eigen::Lower>() =
+        g.transpose() * g.triangularView<Eigen::Lower>();
+    return;
+  }
+  const Eigen::Index m = n / 2;
+  auto P = X.topLeftCorner(m, m);
+  auto Q = X.bottomLeftCorner(n - m, m);
+  auto R = X.bottomRightCorner(n - m, n - m);
+  lower_gram_in_place(P, tmp);                                   // PᵀP
+  P.selfadjointView<Eigen::Lower>().rankUpdate(Q.transpose());   // + QᵀQ, Q still original
+  auto rq = tmp.topLeftCorner(n - m, m);
+  rq.noalias() = R.triangularView<Eigen::Lower>().transpose() * Q;  // RᵀQ, R still original
+  Q = rq;
+  lower_gram_in_place(R, tmp);                                   // RᵀR
+}
+
 /// Scratch reused across objective evaluations of one training run.
 struct LmlScratch {
-  Eigen::MatrixXd z, K, W;
+  Eigen::MatrixXd z, K, W, tmp;
   Eigen::VectorXd inv_l, alpha;
   Eigen::LLT<Eigen::MatrixXd, Eigen::Lower> llt;
 };
@@ -146,19 +202,25 @@ double lml_impl(const Eigen::MatrixXd& xst, const Eigen::VectorXd& y, const Eige
   const double lml = -0.5 * y.dot(s.alpha) - half_logdet - 0.5 * static_cast<double>(n) * kLog2Pi;
   if (!grad) return lml;
 
-  // W = ααᵀ − K⁻¹; ∂lml/∂θ_j = ½ tr(W ∂K/∂θ_j) (R&W eq. (5.9)).
-  s.W.setIdentity(n, n);
-  s.llt.solveInPlace(s.W);
-  s.W = s.alpha * s.alpha.transpose() - s.W;
+  // W = ααᵀ − K⁻¹; ∂lml/∂θ_j = ½ tr(W ∂K/∂θ_j) (R&W eq. (5.9)). Only the
+  // lower triangle of K⁻¹ is formed, as (L⁻¹)ᵀ L⁻¹ from the factor: n³
+  // flops where solving K X = I costs 2n³, and the dominant cost at large n.
+  s.W = L;
+  const Eigen::Index base = std::min(n, kRecursionBase);
+  s.tmp.resize(std::max(n - n / 2, base), std::max(n / 2, base));
+  invert_lower(s.W, s.tmp);
+  lower_gram_in_place(s.W, s.tmp);
 
   Eigen::VectorXd& g = *grad;
   for (Eigen::Index j = 0; j < n; ++j) {
+    const double aj = s.alpha(j);
     // Diagonal: ∂K_jj/∂log σ_f = 2σ_f², ∂K_jj/∂log σ_w = 2σ_w², lengthscales 0.
-    g(D) += s.W(j, j) * sf2;
-    g(D + 1) += s.W(j, j) * sn2;
+    const double wjj = aj * aj - s.W(j, j);
+    g(D) += wjj * sf2;
+    g(D + 1) += wjj * sn2;
     for (Eigen::Index i = j + 1; i < n; ++i) {
       // Off-diagonal pairs appear twice in the trace: ½·2 = 1.
-      const double wk = s.W(i, j) * s.K(i, j);
+      const double wk = (s.alpha(i) * aj - s.W(i, j)) * s.K(i, j);
       g(D) += 2.0 * wk;
       for (Eigen::Index d = 0; d < D; ++d) {
         const double diff = s.z(d, i) - s.z(d, j);
@@ -478,7 +540,11 @@ GpModel GpModel::from_parts(GpModelParts parts) {
     s.llt.compute(s.K);
     if (s.llt.info() != Eigen::Success)
       fail("kernel matrix of output " + std::to_string(p) + " is not positive definite");
-    m.chol_[up] = s.llt.matrixL();
+    // Stored as Lᵀ (upper triangle, column-major), i.e. L by rows: predict()'s
+    // solve with L then runs as dot products over contiguous rows, which
+    // streams the n²/2 doubles of L faster than column sweeps once L no
+    // longer fits in cache (the variance is memory bound at large n).
+    m.chol_[up] = s.llt.matrixU();
   }
   m.parts_ = std::move(parts);
   return m;
@@ -536,8 +602,9 @@ void GpModel::predict(const double* x, double* mean, double* var, GpWorkspace& w
     // μ = k*ᵀ K⁻¹ y = k*ᵀ α, Calandra eq. (10).
     mean[p] = ws.kstar_.dot(parts_.alpha.col(p)) * ys + parts_.y_mean(p);
     if (var) {
-      // σ² = k** − k*ᵀ K⁻¹ k* = σ_f² − ‖L⁻¹ k*‖², Calandra eq. (10).
-      chol_[up].triangularView<Eigen::Lower>().solveInPlace(ws.kstar_);
+      // σ² = k** − k*ᵀ K⁻¹ k* = σ_f² − ‖L⁻¹ k*‖², Calandra eq. (10); chol_
+      // holds Lᵀ (see from_parts), so its transpose is L, row-major.
+      chol_[up].transpose().triangularView<Eigen::Lower>().solveInPlace(ws.kstar_);
       double v = std::max(0.0, sf2 - ws.kstar_.squaredNorm());
       if (kind == VarianceKind::kObservation) v += std::exp(2.0 * h.log_noise_std);
       var[p] = v * ys * ys;
