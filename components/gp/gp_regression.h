@@ -146,7 +146,7 @@ class GpModel {
   /// Per output: standardised inputs divided by the lengthscales, D×n
   /// (column = training point), so k*_i = σ_f² exp(−½‖z_i − z*‖²).
   std::vector<Eigen::MatrixXd> z_;
-  std::vector<Eigen::MatrixXd> chol_;  ///< per output, lower-triangular L (n×n)
+  std::vector<Eigen::MatrixXd> chol_;  ///< per output, Lᵀ (upper-triangular, n×n): the variance solve reads L row by row
   std::vector<Eigen::VectorXd> inv_lengthscale_;  ///< per output, 1 / l_d (D)
 };
 

@@ -4,7 +4,7 @@
 /// comparison table; tests/bench/gp_sklearn.py is the peer).
 ///
 ///     skinwbc_gp_bench --out DIR [--sizes 200,500,1000,2000,4000] [--test 1000]
-///                      [--pool N] [--restarts 1] [--max-iterations 100]
+///                      [--pool N] [--restarts 1] [--max-iterations 50]
 ///                      [--queries 1000] [--seed 7] [--noise 0.05] [--data-only]
 ///
 /// Data: the contact-model regression of a contact expert (Calandra
@@ -95,7 +95,7 @@ struct Config {
   int test = 1000;
   int pool = 0;  // training rows to write; 0: max(sizes)
   int restarts = 1;
-  int max_iterations = 100;
+  int max_iterations = 50;   // the value docs/PERFORMANCE.md explains
   int queries = 1000;
   std::uint64_t seed = 7;
   double noise = 0.05;

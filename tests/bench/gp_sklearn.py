@@ -2,7 +2,7 @@
 """The scikit-learn peer of skinwbc_gp_bench (tests/bench/gp_bench.cc).
 
     /usr/bin/python3 tests/bench/gp_sklearn.py --data DIR [--sizes 200,500,1000,2000,4000]
-                                                [--restarts 1] [--max-iterations 100]
+                                                [--restarts 1] [--max-iterations 50]
                                                 [--queries 1000]
 
 Reads DIR/train.csv and DIR/test.csv written by skinwbc_gp_bench (the same
@@ -198,7 +198,7 @@ def main():
     ap.add_argument("--data", required=True, help="directory written by skinwbc_gp_bench")
     ap.add_argument("--sizes", default="200,500,1000,2000,4000")
     ap.add_argument("--restarts", type=int, default=1)
-    ap.add_argument("--max-iterations", type=int, default=100)
+    ap.add_argument("--max-iterations", type=int, default=50)
     ap.add_argument("--queries", type=int, default=1000)
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
