@@ -302,4 +302,16 @@ void validate(const ArmParams& params) {
   for (int k = 0; k < 3; ++k) check_finite("gravity[" + std::to_string(k) + "]", params.gravity[k]);
 }
 
+void scale_link_masses(ArmParams& arm, double s) {
+  for (auto& link : arm.links) {
+    link.mass *= s;
+    link.inertia.xx *= s;
+    link.inertia.yy *= s;
+    link.inertia.zz *= s;
+    link.inertia.xy *= s;
+    link.inertia.xz *= s;
+    link.inertia.yz *= s;
+  }
+}
+
 }  // namespace skinwbc::sim

@@ -97,6 +97,9 @@ struct ArmParams {
 /// The left arm of iCub v1 (the model in iDyn's iCubArmNoTorsoDyn("left") and
 /// iKin's iCubArm("left")), torso fixed at zero. See docs/ICUB_ARM.md.
 ArmParams icub_left_arm();
+/// Scales every link's mass and inertia by `s` (a wrong CAD, as a real
+/// robot's is); the rotor inertias, the motors', are left alone.
+void scale_link_masses(ArmParams& arm, double s);
 
 /// Throws std::invalid_argument naming the first bad field, the expected
 /// range and the value found ("links[2].mass must be > 0, got -1").

@@ -73,15 +73,7 @@ int main(int argc, char** argv) {
         p.reject("model_file", "no model_file with model = rigid_body (only model = gp reads one)");
       }
       sim::ArmParams arm = sim::icub_left_arm();
-      for (auto& link : arm.links) {  // a wrong CAD: links only, the rotors are the motors'
-        link.mass *= mass_scale;
-        link.inertia.xx *= mass_scale;
-        link.inertia.yy *= mass_scale;
-        link.inertia.zz *= mass_scale;
-        link.inertia.xy *= mass_scale;
-        link.inertia.xz *= mass_scale;
-        link.inertia.yz *= mass_scale;
-      }
+      sim::scale_link_masses(arm, mass_scale);  // a wrong CAD: links only
       rnea = std::make_unique<sim::ArmRnea>(arm);
     }
     std::unique_ptr<gp::GpWorkspace> ws;

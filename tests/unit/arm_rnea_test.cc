@@ -36,15 +36,7 @@ double max_abs_diff(const Vec& a, const RVec& b) {
 // rotor inertia is a joint property and stays.
 ArmParams mass_scaled(double s) {
   ArmParams p = icub_left_arm();
-  for (LinkParams& l : p.links) {
-    l.mass *= s;
-    l.inertia.xx *= s;
-    l.inertia.yy *= s;
-    l.inertia.zz *= s;
-    l.inertia.xy *= s;
-    l.inertia.xz *= s;
-    l.inertia.yz *= s;
-  }
+  scale_link_masses(p, s);
   return p;
 }
 
