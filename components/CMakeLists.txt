@@ -50,6 +50,13 @@ add_subdirectory(sensors)
 add_subdirectory(gating)
 add_subdirectory(recorder)
 add_subdirectory(id)
+# Yamane et al.: balance controller, root pose estimation, floating-base
+# whole-body optimisation (plain C++ libraries, no DDS).
+foreach(dir balance estimation whole_body)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
 
 # -- sensor readers (Calandra: skin and F/T pre-processing) -------------------
 add_executable(skinwbc_skin_reader readers/skin_reader_main.cc)

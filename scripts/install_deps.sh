@@ -8,9 +8,12 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastddsgen   # Fast DDS 2.9 and its IDL generator
   libsimbody-dev                              # the robot emulator's physics
   libeigen3-dev libtinyxml2-dev libcli11-dev liblbfgspp-dev libsvm-dev
+  libspdlog-dev                               # found by CMake (find_package spdlog)
+  liburdfdom-dev                              # the humanoid's URDF (Atlas v4)
   libgtest-dev libbenchmark-dev
   procps iproute2                             # pgrep in tests; netns for multi-host tests
   python3-sklearn                             # GP benchmark peer
+  python3-cvxopt                              # independent QP solver the humanoid's QP is checked against
 )
 
 missing=()

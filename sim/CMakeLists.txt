@@ -31,3 +31,8 @@ target_compile_options(skinwbc_sim PRIVATE ${SKINWBC_WARNINGS})
 add_library(skinwbc_arm_sensors STATIC obstacle.cc ft_sensor.cc skin_model.cc)
 target_link_libraries(skinwbc_arm_sensors PUBLIC skinwbc_arm_model)
 target_compile_options(skinwbc_arm_sensors PRIVATE ${SKINWBC_WARNINGS})
+
+# The humanoid (Atlas v4 from URDF): its own folder and targets.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/humanoid/CMakeLists.txt)
+  add_subdirectory(humanoid)
+endif()

@@ -30,6 +30,10 @@ skinwbc_unit_test(recording_test skinwbc_recording)
 target_compile_definitions(recording_test PRIVATE SKINWBC_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/skinwbc.idl")
 skinwbc_unit_test(arm_rnea_test skinwbc_arm_rnea skinwbc_arm_model)
 skinwbc_unit_test(id_dataset_test skinwbc_id skinwbc_gp skinwbc_arm_rnea)
+# The humanoid's unit tests: one list per part, beside its sources' tests.
+foreach(part humanoid balance estimation whole_body)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/unit/${part}.cmake OPTIONAL)
+endforeach()
 
 # Multi-process integration tests: real executables, real DDS, the Simbody
 # sim. Each uses its own DDS domain; they run one at a time (RUN_SERIAL) so
