@@ -89,6 +89,6 @@ target_link_libraries(skinwbc_tools PUBLIC Eigen3::Eigen)
 
 add_executable(skinwbc_train tools/train_main.cc)
 skinwbc_target_defaults(skinwbc_train)
-target_link_libraries(skinwbc_train PRIVATE skinwbc_tools skinwbc_gp skinwbc_gating skinwbc_recording
+target_link_libraries(skinwbc_train PRIVATE skinwbc_tools skinwbc_gp skinwbc_gating skinwbc_recording skinwbc_experiment_analysis skinwbc_id
   CLI11::CLI11)
 add_subdirectory(experiment)

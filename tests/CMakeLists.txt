@@ -66,7 +66,7 @@ target_compile_definitions(bottle_graph_test PRIVATE
 skinwbc_integration_test(pd_id_test)
 skinwbc_integration_test(gp_expert_test skinwbc_gp)
 skinwbc_integration_test(wbo_modes_test)
-skinwbc_integration_test(record_test skinwbc_recording skinwbc_gating)
+skinwbc_integration_test(record_test skinwbc_recording skinwbc_gating skinwbc_gp)
 target_compile_definitions(record_test PRIVATE
   SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")
 add_dependencies(record_test skinwbc_record skinwbc_recording_tool)

@@ -11,6 +11,21 @@
 /// line and column, and exit code 2; nothing is written then. A recorded
 /// topic becomes such a table with `skinwbc_recording csv DIR TOPIC`.
 ///
+///   skinwbc_train gp --recording DIR [--recording DIR2 ...] --target contact|id
+///                 --out model.gp [--expert 0] [--max-samples 500] [--stride 2]
+///
+/// Trains straight from recordings (skinwbc_record, docs/RECORDING.md),
+/// joined by cycle, the same sets the experiment trains on:
+///   contact: a contact expert (Calandra IV-C): inputs [q (4), F (3)], the
+///            optimizer's `control_terms` q and the F/T reader's `ft` force;
+///            targets u − τ_ID; over the cycles whose `experts` mask selects
+///            `--expert` (experiment::contact_training_set);
+///   id:      the learned ID model (IV-B): inputs [q, q̇, q̈] (q̈ by a
+///            Savitzky-Golay fit), targets u, from contact-free
+///            `control_terms` (id::build_id_dataset).
+/// Several recordings are stacked. A recording without a needed topic fails
+/// naming the directory and the topic.
+///
 ///   skinwbc_train svm --recording DIR [--recording DIR2 ...] --out gating.svm
 ///                 [--n-regions 4] [--C 10 --gamma 0 | --no-search] [--holdout 0.25] ...
 ///
@@ -44,7 +59,9 @@
 #include <string>
 #include <vector>
 
+#include "components/experiment/analysis.h"
 #include "components/gating/gating.h"
+#include "components/id/id_dataset.h"
 #include "components/gp/gp_model_file.h"
 #include "components/gp/gp_regression.h"
 #include "components/recorder/recording.h"
@@ -61,16 +78,87 @@ namespace {
 
 struct GpArgs {
   std::string csv, inputs, outputs, out;
+  std::vector<std::string> recordings;
+  std::string target = "contact";
+  std::string terms_topic = "control_terms", ft_topic = "ft", experts_topic = "experts";
+  int expert = 0;
+  int stride = 2;            // contact: every n-th selected cycle (the experiment's)
+  int max_samples = 500;     // per recording
   int restarts = 3, max_iterations = 200;
   std::uint64_t seed = 1;
 };
 
+template <typename T>
+std::vector<T> read_sorted(const std::string& dir, const std::string& topic);
+
+// The training table of `a.target` from each recording, stacked.
+void recording_set(const GpArgs& a, Eigen::MatrixXd& X, Eigen::MatrixXd& Y,
+                   std::vector<std::string>& in_cols, std::vector<std::string>& out_cols) {
+  std::vector<Eigen::MatrixXd> xs, ys;
+  for (const auto& dir : a.recordings) {
+    const auto terms = read_sorted<msg::ControlTerms>(dir, a.terms_topic);
+    if (a.target == "contact") {
+      const auto ft = read_sorted<msg::Wrench>(dir, a.ft_topic);
+      const auto experts = read_sorted<msg::ExpertActivation>(dir, a.experts_topic);
+      const auto set = experiment::contact_training_set(
+          terms, ft, experts, a.expert, static_cast<std::size_t>(a.stride),
+          static_cast<std::size_t>(a.max_samples));
+      std::printf("skinwbc_train gp: %s: expert %d selected on %zu cycles, %lld rows kept\n",
+                  dir.c_str(), a.expert, set.active_cycles, static_cast<long long>(set.x.rows()));
+      xs.push_back(set.x);
+      ys.push_back(set.y);
+    } else {
+      id::IdDatasetOptions io;
+      io.max_samples = a.max_samples;
+      const auto set = id::build_id_dataset(terms, io);
+      std::printf("skinwbc_train gp: %s: %lld contact-free rows\n", dir.c_str(),
+                  static_cast<long long>(set.X.rows()));
+      xs.push_back(set.X);
+      ys.push_back(set.Y);
+    }
+  }
+  Eigen::Index rows = 0;
+  for (const auto& x : xs) rows += x.rows();
+  if (rows < 10) {
+    throw std::runtime_error("the recordings give " + std::to_string(rows) +
+                             " training rows for --target " + a.target + " (need >= 10)" +
+                             (a.target == "contact" ? "; did the gating select expert " +
+                                                          std::to_string(a.expert) + " at all?"
+                                                    : ""));
+  }
+  X.resize(rows, xs.front().cols());
+  Y.resize(rows, ys.front().cols());
+  Eigen::Index r = 0;
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    X.middleRows(r, xs[i].rows()) = xs[i];
+    Y.middleRows(r, ys[i].rows()) = ys[i];
+    r += xs[i].rows();
+  }
+  if (a.target == "contact") {
+    in_cols = {"q0", "q1", "q2", "q3", "fx", "fy", "fz"};
+  } else {
+    for (const char* v : {"q", "qd", "qdd"}) {
+      for (int j = 0; j < id::kIdJoints; ++j) in_cols.push_back(v + std::to_string(j));
+    }
+  }
+  for (Eigen::Index j = 0; j < Y.cols(); ++j) out_cols.push_back("tau" + std::to_string(j));
+}
+
 int train_gp(const GpArgs& a) {
-  const auto table = tools::read_csv(a.csv);
-  const auto in_cols = tools::split_list(a.inputs);
-  const auto out_cols = tools::split_list(a.outputs);
-  const Eigen::MatrixXd X = table.select(in_cols);
-  const Eigen::MatrixXd Y = table.select(out_cols);
+  Eigen::MatrixXd X, Y;
+  std::vector<std::string> in_cols, out_cols;
+  if (!a.recordings.empty()) {
+    recording_set(a, X, Y, in_cols, out_cols);
+  } else {
+    if (a.inputs.empty() || a.outputs.empty()) {
+      throw std::invalid_argument("gp --csv needs --inputs and --outputs (the column names)");
+    }
+    const auto table = tools::read_csv(a.csv);
+    in_cols = tools::split_list(a.inputs);
+    out_cols = tools::split_list(a.outputs);
+    X = table.select(in_cols);
+    Y = table.select(out_cols);
+  }
   gp::TrainOptions opt;
   opt.restarts = a.restarts;
   opt.max_iterations = a.max_iterations;
@@ -463,10 +551,38 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   GpArgs g;
-  auto* gp_cmd = app.add_subcommand("gp", "train a GP contact expert (or ID model) from a CSV table");
-  gp_cmd->add_option("--csv", g.csv, "training table (header line, then numbers)")->required();
-  gp_cmd->add_option("--inputs", g.inputs, "input columns, comma separated")->required();
-  gp_cmd->add_option("--outputs", g.outputs, "output columns, comma separated")->required();
+  auto* gp_cmd = app.add_subcommand(
+      "gp", "train a GP contact expert (or ID model) from a CSV table or from recordings");
+  auto* csv_opt = gp_cmd->add_option("--csv", g.csv, "training table (header line, then numbers)")
+                      ->check(CLI::ExistingFile);
+  gp_cmd->add_option("--inputs", g.inputs, "with --csv: input columns, comma separated");
+  gp_cmd->add_option("--outputs", g.outputs, "with --csv: output columns, comma separated");
+  auto* rec_opt = gp_cmd->add_option("--recording", g.recordings,
+                                     "run directory written by skinwbc_record (repeatable)")
+                      ->check(CLI::ExistingDirectory);
+  csv_opt->excludes(rec_opt);
+  gp_cmd->add_option("--target", g.target,
+                     "with --recording: contact ([q, F] -> u - tau_ID where the gating selects "
+                     "--expert) or id ([q, qd, qdd] -> u, contact-free runs)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"contact", "id"}));
+  gp_cmd->add_option("--expert", g.expert, "with --target contact: the expert's bit in the experts mask")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 31));
+  gp_cmd->add_option("--stride", g.stride, "with --target contact: keep every n-th selected cycle")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  gp_cmd->add_option("--max-samples", g.max_samples, "rows kept per recording (evenly thinned)")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 100000));
+  gp_cmd->add_option("--terms-topic", g.terms_topic, "ControlTerms topic (the optimizer's)")->capture_default_str();
+  gp_cmd->add_option("--ft-topic", g.ft_topic, "Wrench topic (the F/T reader's)")->capture_default_str();
+  gp_cmd->add_option("--experts-topic", g.experts_topic, "ExpertActivation topic (the gating's)")
+      ->capture_default_str();
+  gp_cmd->footer("\nExamples:\n  skinwbc_train gp --recording runs/bottle_01 --target contact --out expert0.gp\n"
+                 "  skinwbc_train gp --recording runs/free_01 --target id --out id.gp\n"
+                 "  skinwbc_train gp --csv data.csv --inputs q0,q1,q2,q3,fx,fy,fz --outputs t0,t1,t2,t3 "
+                 "--out expert0.gp\n(docs/RECORDING.md)");
   gp_cmd->add_option("--out", g.out, "model file to write")->required();
   gp_cmd->add_option("--restarts", g.restarts, "random restarts of L-BFGS")->check(CLI::Range(0, 100));
   gp_cmd->add_option("--max-iterations", g.max_iterations, "L-BFGS iterations per start")
@@ -520,6 +636,10 @@ int main(int argc, char** argv) {
                   "(docs/RECORDING.md)");
   CLI11_PARSE(app, argc, argv);
   s.search = !no_search && c_opt->count() == 0 && gamma_opt->count() == 0;
+  if (gp_cmd->parsed() && csv_opt->count() == 0 && rec_opt->count() == 0) {
+    std::fprintf(stderr, "skinwbc_train gp: give --csv FILE or --recording DIR\n");
+    return 2;
+  }
 
   try {
     if (gp_cmd->parsed()) return train_gp(g);

@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "components/gating/gating.h"
+#include "components/gp/gp_model_file.h"
 #include "components/recorder/recording.h"
 #include "tests/integration/harness.h"
 
@@ -64,13 +65,17 @@ std::string graph_xml(const std::string& out) {
   set_param(xml, "sim", "expect_readers", "3");     // trajectory, wbo, recorder
   set_param(xml, "skin_reader", "expect_readers", "2");  // gating, recorder
   set_param(xml, "ft_reader", "expect_readers", "2");
+  set_param(xml, "gating", "expect_readers", "1");        // recorder
+  const auto wbo = xml.find("<param name=\"mode\" value=\"pd\"/>");
+  EXPECT_NE(wbo, std::string::npos);
+  xml.insert(wbo, "<param name=\"expect_terms_readers\" value=\"1\"/>\n    ");  // recorder
   const auto sim = xml.find("  <component name=\"sim\"");
   EXPECT_NE(sim, std::string::npos);
   xml.insert(sim,
              "  <component name=\"recorder\" executable=\"skinwbc_record\">\n"
              "    <param name=\"out\" value=\"" + out + "\"/>\n"
              "    <param name=\"topics\" value=\"joint_state:JointState,skin:SkinActivation,"
-             "ft:Wrench,contact_truth:ContactTruth\"/>\n"
+             "ft:Wrench,contact_truth:ContactTruth,control_terms:ControlTerms,experts:ExpertActivation\"/>\n"
              "    <param name=\"status_period\" value=\"0.05\"/>\n"
              "  </component>\n");
   return xml;
@@ -135,19 +140,22 @@ TEST(Record, BottleRunIsRecordedAndTrainsTheGating) {
   // -- the files ---------------------------------------------------------------
   const recording::RunManifest m = recording::read_manifest(run);
   EXPECT_GT(m.stopped_unix_ns, m.started_unix_ns) << "run.txt not finalised at exit";
-  ASSERT_EQ(m.topics.size(), 4u);
+  ASSERT_EQ(m.topics.size(), 6u);
   struct Expect {
     const char* topic;
     std::uint64_t first;  // first cycle the writer publishes
   };
   // Every writer publishes every cycle from 0 (the skin and F/T readers
   // flag the cycles they calibrate and tare on).
-  const Expect expect[] = {{"joint_state", 0}, {"skin", 0}, {"ft", 0}, {"contact_truth", 0}};
+  const Expect expect[] = {{"joint_state", 0},   {"skin", 0},          {"ft", 0},
+                           {"contact_truth", 0}, {"control_terms", 0}, {"experts", 0}};
   std::map<std::string, FileCycles> cycles;
   cycles["joint_state"] = file_cycles<msg::JointState>(recording::topic_file(run, "joint_state"));
   cycles["skin"] = file_cycles<msg::SkinActivation>(recording::topic_file(run, "skin"));
   cycles["ft"] = file_cycles<msg::Wrench>(recording::topic_file(run, "ft"));
   cycles["contact_truth"] = file_cycles<msg::ContactTruth>(recording::topic_file(run, "contact_truth"));
+  cycles["control_terms"] = file_cycles<msg::ControlTerms>(recording::topic_file(run, "control_terms"));
+  cycles["experts"] = file_cycles<msg::ExpertActivation>(recording::topic_file(run, "experts"));
   for (const auto& e : expect) {
     SCOPED_TRACE(e.topic);
     const recording::TopicSummary* t = m.topic(e.topic);
@@ -223,6 +231,50 @@ TEST(Record, BottleRunIsRecordedAndTrainsTheGating) {
     std::size_t rows = 0;
     for (std::string l; std::getline(in, l);) ++rows;
     EXPECT_EQ(rows, truth.size());
+  }
+
+  // -- train GP models straight from the recording ------------------------------
+  // The contact expert: [q, F] -> u - tau_ID over the cycles the gating
+  // selected expert 0 (the optimizer runs PD here, so tau_ID = 0): the tool
+  // finds every selected cycle and writes a model of the expert's shape.
+  {
+    const std::string gp_file = dir.path() + "/expert0.gp";
+    ASSERT_EQ(test::run_capture(test::bin_dir() + "/skinwbc_train gp --recording " + run +
+                                    " --target contact --expert 0 --max-samples 200 --restarts 1 --out " + gp_file,
+                                out),
+              0)
+        << out;
+    std::printf("%s", out.c_str());
+    const gp::GpModel model = gp::load_model(gp_file, 7, 4);
+    const auto experts = recording::read_all<msg::ExpertActivation>(recording::topic_file(run, "experts"));
+    std::uint64_t selected = 0;
+    for (const auto& e : experts) selected += (e.mask() & 1u) ? 1u : 0u;
+    EXPECT_NE(out.find("expert 0 selected on " + std::to_string(selected) + " cycles"), std::string::npos) << out;
+    EXPECT_GT(selected, 300u);
+    EXPECT_NE(out.find("log marginal likelihood"), std::string::npos) << out;
+    EXPECT_EQ(model.input_dim(), 7);
+    EXPECT_EQ(model.output_dim(), 4);
+  }
+  // The learned ID model's table, [q, qd, qdd] -> u.
+  {
+    const std::string gp_file = dir.path() + "/id.gp";
+    ASSERT_EQ(test::run_capture(test::bin_dir() + "/skinwbc_train gp --recording " + run +
+                                    " --target id --max-samples 150 --restarts 0 --out " + gp_file,
+                                out),
+              0)
+        << out;
+    EXPECT_NO_THROW(gp::load_model(gp_file, 12, 4)) << out;
+  }
+  // A topic the recording lacks: named, with the directory, nothing written.
+  {
+    const std::string gp_file = dir.path() + "/none.gp";
+    EXPECT_EQ(test::run_capture(test::bin_dir() + "/skinwbc_train gp --recording " + run +
+                                    " --target contact --experts-topic gating_out --out " + gp_file,
+                                out),
+              2)
+        << out;
+    EXPECT_NE(out.find("gating_out"), std::string::npos) << out;
+    EXPECT_FALSE(std::filesystem::exists(gp_file));
   }
 
   // -- train the gating --------------------------------------------------------
