@@ -51,8 +51,8 @@ add_subdirectory(gating)
 add_subdirectory(recorder)
 add_subdirectory(id)
 # Yamane et al.: balance controller, root pose estimation, floating-base
-# whole-body optimisation (plain C++ libraries, no DDS).
-foreach(dir balance estimation whole_body)
+# whole-body optimisation, reference motion files (plain C++ libraries, no DDS).
+foreach(dir balance estimation whole_body trajectory)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -31,7 +31,7 @@ target_compile_definitions(recording_test PRIVATE SKINWBC_IDL_FILE="${PROJECT_SO
 skinwbc_unit_test(arm_rnea_test skinwbc_arm_rnea skinwbc_arm_model)
 skinwbc_unit_test(id_dataset_test skinwbc_id skinwbc_gp skinwbc_arm_rnea)
 # The humanoid's unit tests: one list per part, beside its sources' tests.
-foreach(part humanoid balance estimation whole_body)
+foreach(part humanoid balance estimation whole_body motion)
   include(${CMAKE_CURRENT_SOURCE_DIR}/unit/${part}.cmake OPTIONAL)
 endforeach()
 
