@@ -318,6 +318,98 @@ TypeLayout build(TypeTag<msg::TrackingReport>) {
   return b.finish(false, "");  // every report_every cycles
 }
 
+TypeLayout build(TypeTag<msg::HumanoidTruth>) {
+  LayoutBuilder<msg::HumanoidTruth> b("HumanoidTruth");
+  SKREC_HEAD();
+  SKREC_FIELD(base_position);
+  SKREC_FIELD(base_orientation);
+  SKREC_FIELD(base_angular_velocity);
+  SKREC_FIELD(base_linear_velocity);
+  SKREC_FIELD(com);
+  SKREC_FIELD(com_velocity);
+  SKREC_FIELD(cop);
+  SKREC_FIELD(contact_force);
+  SKREC_FIELD(contact_cop);
+  SKREC_FIELD(push_force);
+  SKREC_FIELD(contact_mask);
+  SKREC_FIELD(flags);
+  return b.finish(true, "");
+}
+
+TypeLayout build(TypeTag<msg::FootWrenches>) {
+  LayoutBuilder<msg::FootWrenches> b("FootWrenches");
+  SKREC_HEAD();
+  SKREC_FIELD(force);
+  SKREC_FIELD(torque);
+  SKREC_FIELD(n_feet);
+  SKREC_FIELD(flags);
+  return b.finish(true, "");
+}
+
+TypeLayout build(TypeTag<msg::PushCommand>) {
+  LayoutBuilder<msg::PushCommand> b("PushCommand");
+  SKREC_HEAD();
+  SKREC_FIELD(force);
+  SKREC_FIELD(point);
+  SKREC_FIELD(duration);
+  SKREC_FIELD(flags);
+  SKREC_FIELD(reserved);
+  SKREC_TEXT(body);
+  return b.finish(false, "");  // now and then
+}
+
+TypeLayout build(TypeTag<msg::DynamicsTerms>) {
+  LayoutBuilder<msg::DynamicsTerms> b("DynamicsTerms");
+  SKREC_HEAD();
+  SKREC_FIELD(source_stamp_ns);
+  SKREC_FIELD(mass_matrix);
+  SKREC_FIELD(bias);
+  SKREC_FIELD(gravity);
+  SKREC_FIELD(velocity);
+  SKREC_FIELD(contact_jacobian);
+  SKREC_FIELD(contact_bias);
+  SKREC_FIELD(contact_point);
+  SKREC_FIELD(contact_rotation);
+  SKREC_FIELD(base_position);
+  SKREC_FIELD(base_orientation);
+  SKREC_FIELD(com);
+  SKREC_FIELD(com_velocity);
+  SKREC_FIELD(com_reference);
+  SKREC_FIELD(total_mass);
+  SKREC_FIELD(estimate_rms);
+  SKREC_FIELD(nu);
+  SKREC_FIELD(n_contacts);
+  SKREC_FIELD(flags);
+  SKREC_FIELD(reserved);
+  return b.finish(true, "source_stamp_ns");
+}
+
+TypeLayout build(TypeTag<msg::BalanceCommand>) {
+  LayoutBuilder<msg::BalanceCommand> b("BalanceCommand");
+  SKREC_HEAD();
+  SKREC_FIELD(cop);
+  SKREC_FIELD(com_reference);
+  SKREC_FIELD(state);
+  SKREC_FIELD(flags);
+  SKREC_FIELD(reserved);
+  return b.finish(true, "");
+}
+
+TypeLayout build(TypeTag<msg::ContactForces>) {
+  LayoutBuilder<msg::ContactForces> b("ContactForces");
+  SKREC_HEAD();
+  SKREC_FIELD(optimized);
+  SKREC_FIELD(measured);
+  SKREC_FIELD(cop_desired);
+  SKREC_FIELD(cop_optimized);
+  SKREC_FIELD(cop_measured);
+  SKREC_FIELD(blend);
+  SKREC_FIELD(cost);
+  SKREC_FIELD(n_contacts);
+  SKREC_FIELD(flags);
+  return b.finish(true, "");
+}
+
 #undef SKREC_HEAD
 #undef SKREC_TEXT
 #undef SKREC_TAXELS
@@ -510,6 +602,12 @@ SKINWBC_RECORDING_LAYOUT(ContactTruth);
 SKINWBC_RECORDING_LAYOUT(Wrench);
 SKINWBC_RECORDING_LAYOUT(ComponentStatus);
 SKINWBC_RECORDING_LAYOUT(TrackingReport);
+SKINWBC_RECORDING_LAYOUT(HumanoidTruth);
+SKINWBC_RECORDING_LAYOUT(FootWrenches);
+SKINWBC_RECORDING_LAYOUT(PushCommand);
+SKINWBC_RECORDING_LAYOUT(DynamicsTerms);
+SKINWBC_RECORDING_LAYOUT(BalanceCommand);
+SKINWBC_RECORDING_LAYOUT(ContactForces);
 #undef SKINWBC_RECORDING_LAYOUT
 
 const TypeLayout* find_layout(const std::string& type_name) {

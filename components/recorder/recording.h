@@ -140,6 +140,12 @@ SKINWBC_RECORDING_LAYOUT(ContactTruth);
 SKINWBC_RECORDING_LAYOUT(Wrench);
 SKINWBC_RECORDING_LAYOUT(ComponentStatus);
 SKINWBC_RECORDING_LAYOUT(TrackingReport);
+SKINWBC_RECORDING_LAYOUT(HumanoidTruth);
+SKINWBC_RECORDING_LAYOUT(FootWrenches);
+SKINWBC_RECORDING_LAYOUT(PushCommand);
+SKINWBC_RECORDING_LAYOUT(DynamicsTerms);
+SKINWBC_RECORDING_LAYOUT(BalanceCommand);
+SKINWBC_RECORDING_LAYOUT(ContactForces);
 #undef SKINWBC_RECORDING_LAYOUT
 
 template <typename T>
@@ -164,6 +170,12 @@ void for_each_type(F&& f) {
   f(TypeTag<msg::Wrench>{});
   f(TypeTag<msg::ComponentStatus>{});
   f(TypeTag<msg::TrackingReport>{});
+  f(TypeTag<msg::HumanoidTruth>{});
+  f(TypeTag<msg::FootWrenches>{});
+  f(TypeTag<msg::PushCommand>{});
+  f(TypeTag<msg::DynamicsTerms>{});
+  f(TypeTag<msg::BalanceCommand>{});
+  f(TypeTag<msg::ContactForces>{});
 }
 
 /// The layout named `type_name`, nullptr if it is not a known type.

@@ -13,6 +13,10 @@ inline constexpr unsigned kNameLength = SKINWBC_NAME_LENGTH;
 inline constexpr unsigned long long kNoCommand = SKINWBC_NO_COMMAND;
 inline constexpr unsigned kSkinCalibrating = 1u;  // SkinActivation::flags
 inline constexpr unsigned kWrenchTaring = 1u;     // Wrench::flags (F/T reader output)
+inline constexpr unsigned kMaxDof = SKINWBC_MAX_DOF;
+inline constexpr unsigned kMaxContacts = SKINWBC_MAX_CONTACTS;
+inline constexpr unsigned kEstimateDegenerate = 1u;  // DynamicsTerms::flags
+inline constexpr unsigned kWboFallback = 1u;         // ContactForces::flags
 }  // namespace skinwbc::msg
 
 namespace skinwbc::runtime {
@@ -40,6 +44,12 @@ SKINWBC_MSG_TRAITS(ContactTorque);
 SKINWBC_MSG_TRAITS(JointTorques);
 SKINWBC_MSG_TRAITS(ControlTerms);
 SKINWBC_MSG_TRAITS(ContactTruth);
+SKINWBC_MSG_TRAITS(HumanoidTruth);
+SKINWBC_MSG_TRAITS(FootWrenches);
+SKINWBC_MSG_TRAITS(PushCommand);
+SKINWBC_MSG_TRAITS(DynamicsTerms);
+SKINWBC_MSG_TRAITS(BalanceCommand);
+SKINWBC_MSG_TRAITS(ContactForces);
 
 #undef SKINWBC_MSG_TRAITS
 

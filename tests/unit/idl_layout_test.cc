@@ -14,7 +14,9 @@ using AllTypes = ::testing::Types<msg::JointState, msg::TorqueCommand, msg::Refe
                                   msg::SkinFrame, msg::Wrench, msg::ComponentStatus,
                                   msg::TrackingReport, msg::SkinActivation,
                                   msg::ExpertActivation, msg::ContactTorque,
-                                  msg::JointTorques, msg::ControlTerms, msg::ContactTruth>;
+                                  msg::JointTorques, msg::ControlTerms, msg::ContactTruth,
+                                  msg::HumanoidTruth, msg::FootWrenches, msg::PushCommand,
+                                  msg::DynamicsTerms, msg::BalanceCommand, msg::ContactForces>;
 TYPED_TEST_SUITE(IdlLayout, AllTypes);
 
 TYPED_TEST(IdlLayout, SizeofEqualsMaxCdrSize) {
