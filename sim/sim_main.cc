@@ -39,7 +39,9 @@ namespace {
 
 constexpr unsigned kStateDamping = 1u;  // JointState::flags bit
 
-struct SimIo {
+// The arm's side of the loop: what the loop calls on a robot (submit, step,
+// publish, resend, ...), here over ArmHardware and the arm's sensors.
+struct ArmIo {
   runtime::Node& node;
   sim::ArmHardware& hw;
   runtime::AsyncWriter<msg::JointState>& state_out;
@@ -47,7 +49,7 @@ struct SimIo {
   sim::SensorReading rd{};
   std::uint64_t cycle = 0;
   std::uint64_t command_cycle = msg::kNoCommand;  // of the command in force
-  sim::SkinModel* skin = nullptr;     // null: no sensors
+  sim::SkinModel* skin = nullptr;                 // null: no sensors
   sim::FtSensor* ft = nullptr;
   runtime::AsyncWriter<msg::SkinFrame>* skin_out = nullptr;
   runtime::AsyncWriter<msg::Wrench>* ft_out = nullptr;
@@ -58,8 +60,8 @@ struct SimIo {
   msg::Wrench wrench{};
   std::array<sim::ContactInfo, 4> contacts{};
   std::uint8_t taxels[sim::SkinModel::kNumTaxels] = {};
-  std::int64_t last_publish_ns = 0;   // last write, re-sends included
-  std::int64_t cycle_start_ns = 0;    // first write of this cycle's state
+  std::int64_t last_publish_ns = 0;  // last write, re-sends included
+  std::int64_t cycle_start_ns = 0;   // first write of this cycle's state
 
   void publish() {
     hw.read(rd);
@@ -132,14 +134,31 @@ struct SimIo {
     st.stamp_ns(last_publish_ns);
     state_out.write(st);
   }
-  void set_flags(bool waiting, bool realtime) {
-    unsigned f = 0;
-    if (hw.damping()) f |= runtime::status_flags::kDamping;
-    if (waiting) f |= runtime::status_flags::kWaitingCommand;
-    if (realtime) f |= runtime::status_flags::kRealTime;
-    node.set_flags(f);
+  // A valid command becomes the one in force (clamped); false if refused.
+  bool submit(const msg::TorqueCommand& c) {
+    const auto v = hw.submit(c.torque().data(), c.n_joints());
+    if (v == sim::CommandVerdict::kRejectedSize || v == sim::CommandVerdict::kRejectedNonFinite) {
+      return false;
+    }
+    command_cycle = c.cycle();
+    return true;
   }
+  void step() { hw.step(); }
+  bool damping() const { return hw.damping(); }
+  void trip_watchdog() { hw.trip_watchdog(); }
+  double time() const { return hw.time(); }
+  std::uint64_t steps() const { return hw.steps(); }
+  std::uint64_t clamped() const { return hw.clamped(); }
 };
+
+template <typename Io>
+void set_flags(runtime::Node& node, const Io& io, bool waiting, bool realtime) {
+  unsigned f = 0;
+  if (io.damping()) f |= runtime::status_flags::kDamping;
+  if (waiting) f |= runtime::status_flags::kWaitingCommand;
+  if (realtime) f |= runtime::status_flags::kRealTime;
+  node.set_flags(f);
+}
 
 void sleep_until_ns(std::int64_t t) {
   timespec ts{};
@@ -147,6 +166,18 @@ void sleep_until_ns(std::int64_t t) {
   ts.tv_nsec = t % 1'000'000'000LL;
   clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
 }
+
+struct LoopConfig {
+  bool realtime = false;
+  double dt = 0.001;
+  double duration = 0.0;      // s of sim time, 0: until stopped
+  double wait_timeout = 1.0;  // lock-step watchdog, wall clock s
+  double resend_period = 0.05;
+};
+
+template <typename Io>
+void run_loop(runtime::Node& node, Io& io, const LoopConfig& lc,
+              runtime::Inbox<msg::TorqueCommand>& cmd_in);
 
 }  // namespace
 
@@ -168,11 +199,11 @@ int main(int argc, char** argv) {
     hc.torque_noise = p.get_double("torque_noise", hc.torque_noise, 0.0, 10.0);
     hc.seed = static_cast<std::uint64_t>(p.get_int("seed", 1, 0, 1L << 62));
     hc.watchdog_timeout = p.get_double("watchdog_timeout", hc.watchdog_timeout, 1e-4, 60.0);
-    const auto damping = p.get_vector("damping", {hc.damping.begin(), hc.damping.end()},
-                                      sim::kArmDof, 0.0, 1e3);
+    const auto damping =
+        p.get_vector("damping", {hc.damping.begin(), hc.damping.end()}, sim::kArmDof, 0.0, 1e3);
     std::copy(damping.begin(), damping.end(), hc.damping.begin());
-    const auto q0 = p.get_vector("initial_position", {arm.q0.begin(), arm.q0.end()},
-                                 sim::kArmDof, -2 * M_PI, 2 * M_PI);
+    const auto q0 = p.get_vector("initial_position", {arm.q0.begin(), arm.q0.end()}, sim::kArmDof,
+                                 -2 * M_PI, 2 * M_PI);
     std::copy(q0.begin(), q0.end(), arm.q0.begin());
     const double duration = p.get_double("duration", 0.0, 0.0, 1e7);
     const double wait_timeout = p.get_double("lockstep_wait_timeout", 1.0, 1e-3, 3600.0);
@@ -182,7 +213,8 @@ int main(int argc, char** argv) {
     // hardware's cycle or its watchdog: both go through threads of their
     // own (see inbox.h and async_writer.h).
     auto cmd_in = std::make_unique<runtime::Inbox<msg::TorqueCommand>>(
-        node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
+        node.participant(), p.get_string("command_topic", "torque_command"),
+        runtime::qos::kControl);
     auto state_out = std::make_unique<runtime::AsyncWriter<msg::JointState>>(
         node.participant(), p.get_string("state_topic", "joint_state"), runtime::qos::kControl);
     std::unique_ptr<runtime::AsyncWriter<msg::SkinFrame>> skin_out;
@@ -222,199 +254,211 @@ int main(int argc, char** argv) {
       node.require(*ft_out, sensor_readers, "writer");
     }
     if (!node.wait_for_peers()) return;
-    const std::uint64_t last_cycle =
-        duration > 0.0 ? static_cast<std::uint64_t>(std::llround(duration / hc.dt))
-                       : ~std::uint64_t{0};
-    const auto dt_ns = static_cast<std::int64_t>(std::llround(hc.dt * 1e9));
 
-    SimIo io{node, hw, *state_out};
+    ArmIo io{node, hw, *state_out};
     io.skin = skin.get();
     io.ft = ft.get();
     io.skin_out = skin_out.get();
     io.ft_out = ft_out.get();
     io.truth_out = truth_out.get();
     io.dt = hc.dt;
-    msg::TorqueCommand cmd{}, newest{};
-    std::int64_t arrival = 0;
-    // A shutdown request wakes the inbox wait at most this late.
-    constexpr std::int64_t kMaxWaitNs = 20'000'000;
-    bool started = false, have_newest = false, finished = false;
-    std::uint64_t watchdog_trips = 0;
-    // Real-time mode: how late the sim itself woke for its ticks, and why
-    // cycles were missed (no new command at the tick / ticks skipped).
-    runtime::DurationHistogram tick_lateness;
-    std::uint64_t no_command = 0, overrun = 0;
-    std::int64_t wall_start = 0, wall_end = 0;
-
-    io.set_flags(true, realtime);
-    node.set_state(runtime::LifecycleState::kActive);
-    io.publish();
-
-    // Accept `c` as the command for this step; true if it was valid.
-    auto submit = [&](const msg::TorqueCommand& c) {
-      const auto v = hw.submit(c.torque().data(), c.n_joints());
-      if (v == sim::CommandVerdict::kRejectedSize || v == sim::CommandVerdict::kRejectedNonFinite) {
-        node.count_rejected();
-        return false;
-      }
-      io.command_cycle = c.cycle();
-      return true;
-    };
-    auto advance = [&](std::int64_t latency_ns) {
-      const auto t0 = monotonic_ns();
-      const bool was_damping = hw.damping();
-      hw.step();
-      if (hw.damping() && !was_damping) ++watchdog_trips;
-      ++io.cycle;
-      io.publish();
-      io.set_flags(false, realtime);
-      node.cycle_done(io.cycle, hw.time(), monotonic_ns() - t0, latency_ns);
-      if (io.cycle >= last_cycle) {
-        finished = true;
-        wall_end = monotonic_ns();
-        node.set_state(runtime::LifecycleState::kFinished);
-      }
-    };
-
-    if (!realtime) {
-      std::int64_t next_free_run = 0;
-      while (node.ok()) {
-        const std::int64_t now = monotonic_ns();
-        std::int64_t until = finished ? now + 100'000'000
-                                      : io.last_publish_ns + static_cast<std::int64_t>(resend_period * 1e9);
-        if (started && !finished) {
-          until = std::min(until, io.cycle_start_ns + static_cast<std::int64_t>(wait_timeout * 1e9));
-        }
-        if (hw.damping() && !finished) until = std::min(until, next_free_run);
-        if (until > now) cmd_in->wait_until(std::min(until, now + kMaxWaitNs));
-        bool answered = false;
-        std::int64_t latency = -1;
-        while (cmd_in->take(cmd, arrival)) {
-          if (finished || cmd.cycle() != io.cycle) {
-            if (cmd.cycle() < io.cycle) node.count_late();
-            continue;
-          }
-          if (answered) continue;  // a duplicate answer to a re-sent state
-          latency = arrival - cmd.source_stamp_ns();
-          if (submit(cmd) || started) answered = true;
-        }
-        if (finished) {
-          node.tick();
-          continue;
-        }
-        if (answered) {
-          if (!started) {
-            started = true;
-            wall_start = monotonic_ns();
-          }
-          advance(latency);
-          continue;
-        }
-        const std::int64_t t = monotonic_ns();
-        if (hw.damping()) {
-          if (t >= next_free_run) {  // free-run on the wall clock while damped
-            advance(-1);
-            next_free_run = t + dt_ns;
-          }
-        } else if (started && t - io.cycle_start_ns > static_cast<std::int64_t>(wait_timeout * 1e9)) {
-          std::fprintf(stderr,
-                       "sim: watchdog: no valid command for cycle %llu within %.3f s; damping "
-                       "(monotonic %.6f s)\n",
-                       static_cast<unsigned long long>(io.cycle), wait_timeout,
-                       static_cast<double>(t) * 1e-9);
-          hw.trip_watchdog();
-          ++watchdog_trips;
-          io.set_flags(false, realtime);
-          node.publish_status();
-          next_free_run = t;
-        } else if (t - io.last_publish_ns >= static_cast<std::int64_t>(resend_period * 1e9)) {
-          io.resend();  // covers a peer that matched after the first write
-          node.tick();
-        }
-      }
-    } else {
-      std::int64_t next_tick = monotonic_ns() + dt_ns;
-      std::uint64_t last_applied = ~std::uint64_t{0};
-      while (node.ok()) {
-        // Until the tick, take commands as they arrive to time them; and
-        // once more at the tick, for one that came in just before it.
-        auto drain = [&] {
-          while (cmd_in->take(cmd, arrival)) {
-            // Every command, late ones too: the tail is what matters here.
-            node.record_latency(arrival - cmd.source_stamp_ns());
-            if (!have_newest || cmd.cycle() >= newest.cycle()) {
-              newest = cmd;
-              have_newest = true;
-            }
-          }
-        };
-        for (std::int64_t now = monotonic_ns(); now < next_tick && node.ok(); now = monotonic_ns()) {
-          cmd_in->wait_until(std::min(next_tick, now + kMaxWaitNs));
-          drain();
-        }
-        sleep_until_ns(next_tick);
-        if (started && !finished) tick_lateness.record_ns(monotonic_ns() - next_tick);
-        drain();
-        if (finished) {
-          next_tick += dt_ns;
-          node.tick();
-          continue;
-        }
-        const bool fresh = have_newest && newest.cycle() != last_applied;
-        if (fresh) {
-          last_applied = newest.cycle();
-          if (newest.cycle() < io.cycle) node.count_late();
-          if (submit(newest) && !started) {
-            started = true;
-            wall_start = monotonic_ns();
-          }
-        } else if (started) {
-          node.count_missed();
-          ++no_command;
-        }
-        if (started) {
-          advance(-1);
-        } else {
-          io.resend();
-          node.tick();
-        }
-        next_tick += dt_ns;
-        const std::int64_t now = monotonic_ns();
-        if (now > next_tick + dt_ns) {  // we overran: those ticks are missed
-          const auto behind = static_cast<std::uint64_t>((now - next_tick) / dt_ns);
-          if (started) {
-            node.count_missed(behind);
-            overrun += behind;
-          }
-          next_tick += static_cast<std::int64_t>(behind) * dt_ns;
-        }
-      }
-    }
-
-    if (wall_end == 0) wall_end = monotonic_ns();
-    const double wall_s = started ? static_cast<double>(wall_end - wall_start) * 1e-9 : 0.0;
-    const auto& lat = node.latency_histogram();
-    std::printf(
-        "sim '%s': %s, %llu steps, sim time %.3f s, wall %.3f s (%.0f steps/s); commands: %llu "
-        "rejected, %llu clamped, %llu late, %llu missed cycles; watchdog trips %llu; "
-        "sensor-to-command latency p50 %.1f us, p99 %.1f us, max %.1f us\n",
-        node.name().c_str(), realtime ? "realtime" : "lockstep",
-        static_cast<unsigned long long>(hw.steps()), hw.time(), wall_s,
-        wall_s > 0 ? static_cast<double>(hw.steps()) / wall_s : 0.0,
-        static_cast<unsigned long long>(node.rejected()),
-        static_cast<unsigned long long>(hw.clamped()),
-        static_cast<unsigned long long>(node.late()),
-        static_cast<unsigned long long>(node.missed()),
-        static_cast<unsigned long long>(watchdog_trips), lat.percentile_us(0.5),
-        lat.percentile_us(0.99), lat.max_us());
-    if (realtime) {
-      std::printf(
-          "sim '%s': missed cycles: %llu with no new command at the tick, %llu ticks skipped "
-          "after an overrun; tick wake-up lateness p50 %.1f us, p99 %.1f us, max %.1f us\n",
-          node.name().c_str(), static_cast<unsigned long long>(no_command),
-          static_cast<unsigned long long>(overrun), tick_lateness.percentile_us(0.5),
-          tick_lateness.percentile_us(0.99), tick_lateness.max_us());
-    }
-    std::fflush(stdout);
+    run_loop(node, io, LoopConfig{realtime, hc.dt, duration, wait_timeout, resend_period}, *cmd_in);
   });
 }
+
+namespace {
+
+template <typename Io>
+void run_loop(runtime::Node& node, Io& io, const LoopConfig& lc,
+              runtime::Inbox<msg::TorqueCommand>& cmd_in_ref) {
+  auto* cmd_in = &cmd_in_ref;
+  const bool realtime = lc.realtime;
+  const double wait_timeout = lc.wait_timeout;
+  const double resend_period = lc.resend_period;
+  const std::uint64_t last_cycle =
+      lc.duration > 0.0 ? static_cast<std::uint64_t>(std::llround(lc.duration / lc.dt))
+                        : ~std::uint64_t{0};
+  const auto dt_ns = static_cast<std::int64_t>(std::llround(lc.dt * 1e9));
+  msg::TorqueCommand cmd{}, newest{};
+  std::int64_t arrival = 0;
+  // A shutdown request wakes the inbox wait at most this late.
+  constexpr std::int64_t kMaxWaitNs = 20'000'000;
+  bool started = false, have_newest = false, finished = false;
+  std::uint64_t watchdog_trips = 0;
+  // Real-time mode: how late the sim itself woke for its ticks, and why
+  // cycles were missed (no new command at the tick / ticks skipped).
+  runtime::DurationHistogram tick_lateness;
+  std::uint64_t no_command = 0, overrun = 0;
+  std::int64_t wall_start = 0, wall_end = 0;
+
+  set_flags(node, io, true, realtime);
+  node.set_state(runtime::LifecycleState::kActive);
+  io.publish();
+
+  // Accept `c` as the command for this step; true if it was valid.
+  auto submit = [&](const msg::TorqueCommand& c) {
+    if (!io.submit(c)) {
+      node.count_rejected();
+      return false;
+    }
+    return true;
+  };
+  auto advance = [&](std::int64_t latency_ns) {
+    const auto t0 = monotonic_ns();
+    const bool was_damping = io.damping();
+    io.step();
+    if (io.damping() && !was_damping) ++watchdog_trips;
+    ++io.cycle;
+    io.publish();
+    set_flags(node, io, false, realtime);
+    node.cycle_done(io.cycle, io.time(), monotonic_ns() - t0, latency_ns);
+    if (io.cycle >= last_cycle) {
+      finished = true;
+      wall_end = monotonic_ns();
+      node.set_state(runtime::LifecycleState::kFinished);
+    }
+  };
+
+  if (!realtime) {
+    std::int64_t next_free_run = 0;
+    while (node.ok()) {
+      const std::int64_t now = monotonic_ns();
+      std::int64_t until =
+          finished ? now + 100'000'000
+                   : io.last_publish_ns + static_cast<std::int64_t>(resend_period * 1e9);
+      if (started && !finished) {
+        until = std::min(until, io.cycle_start_ns + static_cast<std::int64_t>(wait_timeout * 1e9));
+      }
+      if (io.damping() && !finished) until = std::min(until, next_free_run);
+      if (until > now) cmd_in->wait_until(std::min(until, now + kMaxWaitNs));
+      bool answered = false;
+      std::int64_t latency = -1;
+      while (cmd_in->take(cmd, arrival)) {
+        if (finished || cmd.cycle() != io.cycle) {
+          if (cmd.cycle() < io.cycle) node.count_late();
+          continue;
+        }
+        if (answered) continue;  // a duplicate answer to a re-sent state
+        latency = arrival - cmd.source_stamp_ns();
+        if (submit(cmd) || started) answered = true;
+      }
+      if (finished) {
+        node.tick();
+        continue;
+      }
+      if (answered) {
+        if (!started) {
+          started = true;
+          wall_start = monotonic_ns();
+        }
+        advance(latency);
+        continue;
+      }
+      const std::int64_t t = monotonic_ns();
+      if (io.damping()) {
+        if (t >= next_free_run) {  // free-run on the wall clock while damped
+          advance(-1);
+          next_free_run = t + dt_ns;
+        }
+      } else if (started && t - io.cycle_start_ns > static_cast<std::int64_t>(wait_timeout * 1e9)) {
+        std::fprintf(stderr,
+                     "sim: watchdog: no valid command for cycle %llu within %.3f s; damping "
+                     "(monotonic %.6f s)\n",
+                     static_cast<unsigned long long>(io.cycle), wait_timeout,
+                     static_cast<double>(t) * 1e-9);
+        io.trip_watchdog();
+        ++watchdog_trips;
+        set_flags(node, io, false, realtime);
+        node.publish_status();
+        next_free_run = t;
+      } else if (t - io.last_publish_ns >= static_cast<std::int64_t>(resend_period * 1e9)) {
+        io.resend();  // covers a peer that matched after the first write
+        node.tick();
+      }
+    }
+  } else {
+    std::int64_t next_tick = monotonic_ns() + dt_ns;
+    std::uint64_t last_applied = ~std::uint64_t{0};
+    while (node.ok()) {
+      // Until the tick, take commands as they arrive to time them; and
+      // once more at the tick, for one that came in just before it.
+      auto drain = [&] {
+        while (cmd_in->take(cmd, arrival)) {
+          // Every command, late ones too: the tail is what matters here.
+          node.record_latency(arrival - cmd.source_stamp_ns());
+          if (!have_newest || cmd.cycle() >= newest.cycle()) {
+            newest = cmd;
+            have_newest = true;
+          }
+        }
+      };
+      for (std::int64_t now = monotonic_ns(); now < next_tick && node.ok(); now = monotonic_ns()) {
+        cmd_in->wait_until(std::min(next_tick, now + kMaxWaitNs));
+        drain();
+      }
+      sleep_until_ns(next_tick);
+      if (started && !finished) tick_lateness.record_ns(monotonic_ns() - next_tick);
+      drain();
+      if (finished) {
+        next_tick += dt_ns;
+        node.tick();
+        continue;
+      }
+      const bool fresh = have_newest && newest.cycle() != last_applied;
+      if (fresh) {
+        last_applied = newest.cycle();
+        if (newest.cycle() < io.cycle) node.count_late();
+        if (submit(newest) && !started) {
+          started = true;
+          wall_start = monotonic_ns();
+        }
+      } else if (started) {
+        node.count_missed();
+        ++no_command;
+      }
+      if (started) {
+        advance(-1);
+      } else {
+        io.resend();
+        node.tick();
+      }
+      next_tick += dt_ns;
+      const std::int64_t now = monotonic_ns();
+      if (now > next_tick + dt_ns) {  // we overran: those ticks are missed
+        const auto behind = static_cast<std::uint64_t>((now - next_tick) / dt_ns);
+        if (started) {
+          node.count_missed(behind);
+          overrun += behind;
+        }
+        next_tick += static_cast<std::int64_t>(behind) * dt_ns;
+      }
+    }
+  }
+
+  if (wall_end == 0) wall_end = monotonic_ns();
+  const double wall_s = started ? static_cast<double>(wall_end - wall_start) * 1e-9 : 0.0;
+  const auto& lat = node.latency_histogram();
+  std::printf(
+      "sim '%s': %s, %llu steps, sim time %.3f s, wall %.3f s (%.0f steps/s); commands: %llu "
+      "rejected, %llu clamped, %llu late, %llu missed cycles; watchdog trips %llu; "
+      "sensor-to-command latency p50 %.1f us, p99 %.1f us, max %.1f us\n",
+      node.name().c_str(), realtime ? "realtime" : "lockstep",
+      static_cast<unsigned long long>(io.steps()), io.time(), wall_s,
+      wall_s > 0 ? static_cast<double>(io.steps()) / wall_s : 0.0,
+      static_cast<unsigned long long>(node.rejected()),
+      static_cast<unsigned long long>(io.clamped()), static_cast<unsigned long long>(node.late()),
+      static_cast<unsigned long long>(node.missed()),
+      static_cast<unsigned long long>(watchdog_trips), lat.percentile_us(0.5),
+      lat.percentile_us(0.99), lat.max_us());
+  if (realtime) {
+    std::printf(
+        "sim '%s': missed cycles: %llu with no new command at the tick, %llu ticks skipped "
+        "after an overrun; tick wake-up lateness p50 %.1f us, p99 %.1f us, max %.1f us\n",
+        node.name().c_str(), static_cast<unsigned long long>(no_command),
+        static_cast<unsigned long long>(overrun), tick_lateness.percentile_us(0.5),
+        tick_lateness.percentile_us(0.99), tick_lateness.max_us());
+  }
+  std::fflush(stdout);
+}
+
+}  // namespace
