@@ -366,8 +366,11 @@ TypeLayout build(TypeTag<msg::DynamicsTerms>) {
   SKREC_FIELD(bias);
   SKREC_FIELD(gravity);
   SKREC_FIELD(velocity);
+  SKREC_FIELD(external_force);
+  SKREC_FIELD(joint_position);
   SKREC_FIELD(contact_jacobian);
   SKREC_FIELD(contact_bias);
+  SKREC_FIELD(measured_wrench);
   SKREC_FIELD(contact_point);
   SKREC_FIELD(contact_rotation);
   SKREC_FIELD(base_position);
