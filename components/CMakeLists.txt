@@ -41,9 +41,26 @@ add_executable(skinwbc_trajectory_source trajectory/trajectory_source_main.cc)
 skinwbc_target_defaults(skinwbc_trajectory_source)
 target_link_libraries(skinwbc_trajectory_source PRIVATE skinwbc_runtime skinwbc_trajectory)
 
-add_executable(skinwbc_wbo wbo/wbo_main.cc)
+add_executable(skinwbc_wbo wbo/wbo_main.cc wbo/floating_base_node.cc)
 skinwbc_target_defaults(skinwbc_wbo)
-target_link_libraries(skinwbc_wbo PRIVATE skinwbc_runtime skinwbc_control)
+target_link_libraries(skinwbc_wbo PRIVATE skinwbc_runtime skinwbc_control skinwbc_whole_body
+  skinwbc_humanoid_support)
+
+# -- the humanoid's processes (Yamane et al.) ----------------------------------
+# Contact wrenches from the ankle F/T sensors, COPs: plain C++.
+add_library(skinwbc_humanoid_support STATIC humanoid/foot_wrench.cc)
+skinwbc_target_defaults(skinwbc_humanoid_support)
+target_link_libraries(skinwbc_humanoid_support PUBLIC Eigen3::Eigen)
+
+add_executable(skinwbc_humanoid_id humanoid/humanoid_id_main.cc)
+skinwbc_target_defaults(skinwbc_humanoid_id)
+target_link_libraries(skinwbc_humanoid_id PRIVATE skinwbc_runtime skinwbc_control skinwbc_humanoid
+  skinwbc_estimation skinwbc_humanoid_support)
+
+add_executable(skinwbc_balance humanoid/balance_main.cc)
+skinwbc_target_defaults(skinwbc_balance)
+target_link_libraries(skinwbc_balance PRIVATE skinwbc_runtime skinwbc_balance_control
+  skinwbc_humanoid_support)
 add_subdirectory(common)
 add_subdirectory(gp)
 add_subdirectory(sensors)

@@ -25,14 +25,16 @@ target_link_libraries(skinwbc_arm_hardware PUBLIC skinwbc_arm_model skinwbc_arm_
 target_compile_options(skinwbc_arm_hardware PRIVATE ${SKINWBC_WARNINGS})
 
 add_executable(skinwbc_sim sim_main.cc)
-target_link_libraries(skinwbc_sim PRIVATE skinwbc_runtime skinwbc_arm_hardware)
+target_link_libraries(skinwbc_sim PRIVATE skinwbc_runtime skinwbc_arm_hardware skinwbc_humanoid_hardware)
 target_compile_options(skinwbc_sim PRIVATE ${SKINWBC_WARNINGS})
 
 add_library(skinwbc_arm_sensors STATIC obstacle.cc ft_sensor.cc skin_model.cc)
 target_link_libraries(skinwbc_arm_sensors PUBLIC skinwbc_arm_model)
 target_compile_options(skinwbc_arm_sensors PRIVATE ${SKINWBC_WARNINGS})
 
-# The humanoid (Atlas v4 from URDF): its own folder and targets.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/humanoid/CMakeLists.txt)
-  add_subdirectory(humanoid)
-endif()
+# The humanoid (Atlas v4 from URDF): its own folder and targets; the
+# hardware layer (watchdog, clamps, scheduled pushes) the sim process runs.
+add_subdirectory(humanoid)
+add_library(skinwbc_humanoid_hardware STATIC humanoid_hardware.cc)
+target_link_libraries(skinwbc_humanoid_hardware PUBLIC skinwbc_humanoid skinwbc_arm_hardware)
+target_compile_options(skinwbc_humanoid_hardware PRIVATE ${SKINWBC_WARNINGS})

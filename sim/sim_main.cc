@@ -23,12 +23,15 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <sstream>
 
 #include "components/runtime/async_writer.h"
 #include "components/runtime/clock.h"
 #include "components/runtime/inbox.h"
 #include "components/runtime/node.h"
 #include "sim/arm_hardware.h"
+#include "sim/humanoid_hardware.h"
 #include "sim/ft_sensor.h"
 #include "sim/skin_model.h"
 
@@ -167,6 +170,131 @@ void sleep_until_ns(std::int64_t t) {
   clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
 }
 
+// The humanoid's side of the loop: HumanoidHardware and its topics.
+struct HumanoidIo {
+  runtime::Node& node;
+  sim::HumanoidHardware& hw;
+  runtime::AsyncWriter<msg::JointState>& state_out;
+  runtime::AsyncWriter<msg::FootWrenches>& ft_out;
+  runtime::AsyncWriter<msg::HumanoidTruth>& truth_out;
+  runtime::Inbox<msg::PushCommand>* push_in = nullptr;  // null: no push topic
+  msg::JointState st{};
+  msg::FootWrenches ft{};
+  msg::HumanoidTruth truth{};
+  msg::PushCommand push{};
+  Eigen::VectorXd q{}, qd{}, tau{};
+  std::uint64_t cycle = 0;
+  std::uint64_t command_cycle = msg::kNoCommand;
+  std::uint64_t pushes_refused = 0;
+  std::int64_t last_publish_ns = 0;
+  std::int64_t cycle_start_ns = 0;
+
+  void publish() {
+    hw.read(q, qd, tau);
+    const auto nj = static_cast<std::size_t>(hw.n_joints());
+    st.cycle(cycle);
+    st.sim_time(hw.time());
+    st.n_joints(static_cast<std::uint32_t>(nj));
+    for (std::size_t j = 0; j < nj; ++j) {
+      const auto i = static_cast<Eigen::Index>(j);
+      st.position()[j] = q[i];
+      st.velocity()[j] = qd[i];
+      st.torque()[j] = tau[i];
+    }
+    st.flags(hw.damping() ? kStateDamping : 0u);
+    st.command_cycle(hw.damping() ? msg::kNoCommand : command_cycle);
+    resend();
+    cycle_start_ns = last_publish_ns;
+    const auto& m = hw.model();
+    ft.cycle(cycle);
+    ft.sim_time(hw.time());
+    ft.n_feet(2);
+    for (int f = 0; f < 2; ++f) {
+      const auto& w = m.ankle_ft(f == 0 ? sim::Foot::kLeft : sim::Foot::kRight);
+      for (int k = 0; k < 3; ++k) {
+        ft.force()[static_cast<std::size_t>(3 * f + k)] = w[k];
+        ft.torque()[static_cast<std::size_t>(3 * f + k)] = w[3 + k];
+      }
+    }
+    ft.stamp_ns(monotonic_ns());
+    ft_out.write(ft);
+    publish_truth();
+  }
+  void publish_truth() {
+    const auto& m = hw.model();
+    const Eigen::Vector3d p = m.base_position(), w = m.base_angular_velocity(),
+                          v = m.base_linear_velocity(), c = m.com_position(), cv = m.com_velocity();
+    const Eigen::Quaterniond o = m.base_orientation();
+    truth.cycle(cycle);
+    truth.sim_time(hw.time());
+    truth.base_orientation({o.w(), o.x(), o.y(), o.z()});
+    std::uint32_t mask = 0;
+    Eigen::Vector3d F = Eigen::Vector3d::Zero();
+    Eigen::Vector2d cop = Eigen::Vector2d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const auto u = static_cast<std::size_t>(k);
+      truth.base_position()[u] = p[k];
+      truth.base_angular_velocity()[u] = w[k];
+      truth.base_linear_velocity()[u] = v[k];
+      truth.com()[u] = c[k];
+      truth.com_velocity()[u] = cv[k];
+      truth.push_force()[u] = hw.push_force()[k];
+    }
+    for (int f = 0; f < 2; ++f) {
+      const auto& fc = m.foot_contact(f == 0 ? sim::Foot::kLeft : sim::Foot::kRight);
+      if (fc.in_contact) mask |= 1u << f;
+      for (int k = 0; k < 3; ++k) truth.contact_force()[static_cast<std::size_t>(3 * f + k)] = fc.force[k];
+      for (int k = 0; k < 2; ++k) truth.contact_cop()[static_cast<std::size_t>(2 * f + k)] = fc.cop[k];
+      F += fc.force;
+      cop += fc.force.z() * fc.cop.head<2>();
+    }
+    if (F.z() > 1.0) cop /= F.z();
+    truth.cop({cop.x(), cop.y()});
+    truth.contact_mask(mask);
+    truth.stamp_ns(monotonic_ns());
+    truth_out.write(truth);
+  }
+  void resend() {
+    last_publish_ns = monotonic_ns();
+    st.stamp_ns(last_publish_ns);
+    state_out.write(st);
+  }
+  bool submit(const msg::TorqueCommand& c) {
+    const auto v = hw.submit(c.torque().data(), c.n_joints());
+    if (v == sim::CommandVerdict::kRejectedSize || v == sim::CommandVerdict::kRejectedNonFinite) {
+      return false;
+    }
+    command_cycle = c.cycle();
+    return true;
+  }
+  // Pushes from the topic start at this step; a bad one is refused, counted
+  // and reported, never applied.
+  void step() {
+    std::int64_t arrival = 0;
+    while (push_in != nullptr && push_in->take(push, arrival)) {
+      const auto* b = push.body().data();
+      const std::string body(reinterpret_cast<const char*>(b),
+                             strnlen(reinterpret_cast<const char*>(b), push.body().size()));
+      try {
+        hw.push(body, Eigen::Vector3d(push.force()[0], push.force()[1], push.force()[2]),
+                Eigen::Vector3d(push.point()[0], push.point()[1], push.point()[2]), push.duration());
+      } catch (const std::exception& e) {
+        ++pushes_refused;
+        node.count_rejected();
+        std::fprintf(stderr, "sim: push refused: %s\n", e.what());
+      }
+    }
+    hw.step();
+  }
+  bool damping() const { return hw.damping(); }
+  void trip_watchdog() { hw.trip_watchdog(); }
+  double time() const { return hw.time(); }
+  std::uint64_t steps() const { return hw.steps(); }
+  std::uint64_t clamped() const { return hw.clamped(); }
+};
+
+void run_humanoid(runtime::Node& node);
+
 struct LoopConfig {
   bool realtime = false;
   double dt = 0.001;
@@ -184,7 +312,10 @@ void run_loop(runtime::Node& node, Io& io, const LoopConfig& lc,
 int main(int argc, char** argv) {
   return runtime::run_component(argc, argv, "sim", [](runtime::Node& node) {
     auto& p = node.params();
-    p.get_choice("robot", "icub_arm", {"icub_arm"});  // the humanoid is the next robot
+    if (p.get_choice("robot", "icub_arm", {"icub_arm", "atlas"}) == "atlas") {
+      run_humanoid(node);
+      return;
+    }
     const std::string obstacle =
         p.get_choice("obstacle", "none", {"none", "water_bottle_1l", "bin_2l", "bin_1_3l"});
     const bool sensors = p.get_bool("sensors", false);
@@ -458,6 +589,101 @@ void run_loop(runtime::Node& node, Io& io, const LoopConfig& lc,
         static_cast<unsigned long long>(overrun), tick_lateness.percentile_us(0.5),
         tick_lateness.percentile_us(0.99), tick_lateness.max_us());
   }
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+namespace {
+
+// "t body fx fy fz duration [px py pz]; ..." : the experiments' pushes.
+std::vector<sim::ScheduledPush> parse_pushes(runtime::ParamSet& p, const std::string& text) {
+  std::vector<sim::ScheduledPush> out;
+  std::size_t start = 0;
+  while (start < text.size()) {
+    const auto end = text.find(';', start);
+    const std::string item = text.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    start = end == std::string::npos ? text.size() : end + 1;
+    if (item.find_first_not_of(" \t\n") == std::string::npos) continue;
+    std::istringstream in(item);
+    sim::ScheduledPush sp;
+    std::vector<double> v;
+    in >> sp.start >> sp.body;
+    for (double x; in >> x;) v.push_back(x);
+    if (in.fail() && !in.eof()) v.clear();
+    if (!(v.size() == 4 || v.size() == 7) || sp.body.empty()) {
+      p.reject("pushes", "items 'start body fx fy fz duration [px py pz]' separated by ';' (got '" + item + "')");
+    }
+    sp.force = Eigen::Vector3d(v[0], v[1], v[2]);
+    sp.duration = v[3];
+    if (v.size() == 7) sp.point = Eigen::Vector3d(v[4], v[5], v[6]);
+    out.push_back(sp);
+  }
+  return out;
+}
+
+void run_humanoid(runtime::Node& node) {
+  auto& p = node.params();
+  sim::HumanoidParams hp;
+  hp.urdf_path = p.get_string("urdf", sim::kDefaultAtlasUrdf);
+  sim::HumanoidHardwareConfig hc;
+  hc.dt = p.get_double("dt", 0.002, 1e-5, 0.1);
+  hc.seed = static_cast<std::uint64_t>(p.get_int("seed", 1, 0, 1L << 62));
+  hp.seed = hc.seed;
+  hp.encoder_noise_std = p.get_double("encoder_noise", hp.encoder_noise_std, 0.0, 0.1);
+  hc.velocity_noise = p.get_double("velocity_noise", hc.velocity_noise, 0.0, 1.0);
+  hp.torque_noise_std = p.get_double("torque_noise", hp.torque_noise_std, 0.0, 100.0);
+  hp.ankle_ft_force_noise_std = p.get_double("ft_force_noise", hp.ankle_ft_force_noise_std, 0.0, 100.0);
+  hp.ankle_ft_moment_noise_std = p.get_double("ft_moment_noise", hp.ankle_ft_moment_noise_std, 0.0, 10.0);
+  hp.static_friction = p.get_double("static_friction", hp.static_friction, 0.0, 5.0);
+  hp.dynamic_friction = p.get_double("dynamic_friction", hp.dynamic_friction, 0.0, 5.0);
+  hc.watchdog_timeout = p.get_double("watchdog_timeout", hc.watchdog_timeout, 1e-4, 60.0);
+  hc.damping = p.get_double("damping", hc.damping, 0.0, 1e4);
+  const std::string pushes = p.get_string("pushes", "");
+  hc.pushes = parse_pushes(p, pushes);
+  const bool realtime = p.get_choice("mode", "lockstep", {"lockstep", "realtime"}) == "realtime";
+  const double duration = p.get_double("duration", 0.0, 0.0, 1e7);
+  const double wait_timeout = p.get_double("lockstep_wait_timeout", 1.0, 1e-3, 3600.0);
+  const double resend_period = p.get_double("resend_period", 0.05, 1e-3, 10.0);
+  const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 0, 64));
+  const int sensor_readers = static_cast<int>(p.get_int("expect_sensor_readers", 1, 0, 64));
+  const std::string push_topic = p.get_string("push_topic", "push");
+  auto cmd_in = std::make_unique<runtime::Inbox<msg::TorqueCommand>>(
+      node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
+  std::unique_ptr<runtime::Inbox<msg::PushCommand>> push_in;
+  if (!push_topic.empty()) {
+    push_in = std::make_unique<runtime::Inbox<msg::PushCommand>>(node.participant(), push_topic,
+                                                                 runtime::qos::kControl);
+  }
+  auto state_out = std::make_unique<runtime::AsyncWriter<msg::JointState>>(
+      node.participant(), p.get_string("state_topic", "joint_state"), runtime::qos::kControl);
+  auto ft_out = std::make_unique<runtime::AsyncWriter<msg::FootWrenches>>(
+      node.participant(), p.get_string("ft_topic", "foot_ft"), runtime::qos::kControl);
+  auto truth_out = std::make_unique<runtime::AsyncWriter<msg::HumanoidTruth>>(
+      node.participant(), p.get_string("truth_topic", "humanoid_truth"), runtime::qos::kControl);
+  std::unique_ptr<sim::HumanoidHardware> hw;
+  try {
+    hw = std::make_unique<sim::HumanoidHardware>(hp, hc);
+  } catch (const sim::UrdfError& e) {
+    p.reject("urdf", std::string("a loadable humanoid URDF (") + e.what() + ")");
+  } catch (const std::invalid_argument& e) {
+    p.reject("pushes", std::string("valid pushes (") + e.what() + ")");
+  }
+  p.finish();
+  if (hw->n_joints() > static_cast<int>(msg::kMaxJoints)) {
+    p.reject("urdf", "at most " + std::to_string(msg::kMaxJoints) + " joints");
+  }
+  node.require(*state_out, expect_readers, "writer");
+  node.require(*ft_out, sensor_readers, "writer");
+  if (!node.wait_for_peers()) return;
+  HumanoidIo io{node, *hw, *state_out, *ft_out, *truth_out};
+  io.push_in = push_in.get();
+  io.q.resize(hw->n_joints());
+  io.qd.resize(hw->n_joints());
+  io.tau.resize(hw->n_joints());
+  run_loop(node, io, LoopConfig{realtime, hc.dt, duration, wait_timeout, resend_period}, *cmd_in);
+  std::printf("sim '%s': atlas, %zu scheduled pushes, %llu topic pushes refused\n", node.name().c_str(),
+              hc.pushes.size(), static_cast<unsigned long long>(io.pushes_refused));
   std::fflush(stdout);
 }
 

@@ -368,6 +368,7 @@ TypeLayout build(TypeTag<msg::DynamicsTerms>) {
   SKREC_FIELD(velocity);
   SKREC_FIELD(external_force);
   SKREC_FIELD(joint_position);
+  SKREC_FIELD(joint_torque);
   SKREC_FIELD(contact_jacobian);
   SKREC_FIELD(contact_bias);
   SKREC_FIELD(measured_wrench);

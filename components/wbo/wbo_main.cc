@@ -1,4 +1,5 @@
-/// skinwbc_wbo: the whole-body optimizer, fixed-base modes.
+/// skinwbc_wbo: the whole-body optimizer. Fixed-base modes here; the
+/// humanoid's `mode = floating_base` in floating_base_node.cc.
 ///
 /// Reads:  joint_state (JointState), reference (ReferenceSample),
 ///         tau_id (JointTorques, modes pd_id, pd_id_cm),
@@ -33,6 +34,7 @@
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
+#include "components/wbo/floating_base_node.h"
 
 using namespace skinwbc;
 using runtime::monotonic_ns;
@@ -72,9 +74,14 @@ void fill_report(const control::TrackingStats& stats, std::uint64_t cycle, doubl
 int main(int argc, char** argv) {
   return runtime::run_component(argc, argv, "wbo", [](runtime::Node& node) {
     auto& p = node.params();
+    // PD+ID+CM (eq. 13) comes with the GP contact experts; floating_base is
+    // the humanoid's (Yamane et al.), in floating_base_node.cc.
+    const std::string mode = p.get_choice("mode", "pd", {"pd", "pd_id", "pd_id_cm", "floating_base"});
+    if (mode == "floating_base") {
+      wbo::run_floating_base(node);
+      return;
+    }
     const auto n = static_cast<std::size_t>(p.get_int("n_joints", 4, 1, msg::kMaxJoints));
-    // PD+ID+CM (eq. 13) comes with the GP contact experts.
-    const std::string mode = p.get_choice("mode", "pd", {"pd", "pd_id", "pd_id_cm"});
     const bool with_id = mode != "pd";
     const bool with_cm = mode == "pd_id_cm";
     constexpr std::size_t kMaxExperts = 8;

@@ -1,0 +1,305 @@
+/// skinwbc_wbo, mode = floating_base: the whole-body optimizer of Yamane et
+/// al. (III-B, IV-C, IV-D) on the humanoid.
+///
+/// Reads:  dynamics (DynamicsTerms) — M, c + g, h, J_c, J̇_c u, the estimated
+///         state and the measured contact wrenches of the cycle
+///         balance (BalanceCommand) — the desired COP of the cycle
+///         reference (ReferenceSample) — the joints' reference of the cycle
+///         all joined by cycle (`sync = lockstep`) or newest-wins (`latest`)
+/// Writes: torque_command (TorqueCommand) — τ_J for the cycle
+///         contact_forces (ContactForces) — optimised and measured contact
+///         wrenches and COPs (Figs. 4, 5)
+///
+/// Per cycle:
+///   eq. (1)  desired accelerations of every DoF; the base's reference is
+///            its first estimated pose, held (the reference motions move the
+///            joints only); gains `kp_root`/`kd_root` for the root position,
+///            `kp`/`kd` for every other DoF (the paper's 3/0.5 and 7/0.2);
+///   eq. (2)  made contact-consistent with the pseudo-inverse of J_c;
+///   eqs. (3)-(9), (15)-(19)  τ_J and f_c minimising Z_b + Z_q + Z_p
+///            subject to the equation of motion with h and J_cᵀΔf, solved
+///            analytically (`solver = analytic`), or as the QP with
+///            unilateral normal forces, friction pyramids, COP in the sole
+///            and torque limits (`solver = qp`, beyond the paper);
+///   blend    the first `blend_time` s (2 in the paper) go from a PD
+///            posture controller, τ_PD = g_q − J_qᵀ f̄ + K_P (q⁰ − q) − K_D q̇
+///            (q⁰ the first cycle's pose; f̄ the least-norm contact wrenches
+///            that carry the robot's weight: the static holding torque), to
+///            the optimizer's τ_J.
+/// Initial foot COPs of eq. (16) are the first cycle's measured ones.
+///
+/// A failed solve (singular J_c, non-finite input, infeasible QP) sends the
+/// PD posture command instead, counted as rejected and flagged in
+/// contact_forces; nothing non-finite is ever sent. Commands are clamped to
+/// ±tau_max.
+#include "components/wbo/floating_base_node.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include <Eigen/Dense>
+
+#include "components/control/joint_pd.h"
+#include "components/humanoid/foot_wrench.h"
+#include "components/runtime/async_writer.h"
+#include "components/runtime/clock.h"
+#include "components/runtime/cycle_buffer.h"
+#include "components/whole_body/contact_qp.h"
+#include "components/whole_body/floating_base_wbo.h"
+#include "components/whole_body/tracking.h"
+
+namespace skinwbc::wbo {
+
+using runtime::monotonic_ns;
+
+void run_floating_base(runtime::Node& node) {
+  auto& p = node.params();
+  const int nj = static_cast<int>(p.get_int("n_joints", 28, 1, msg::kMaxDof - 6));
+  const int nu = nj + 6;
+  const auto n = static_cast<std::size_t>(nj);
+  const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
+  const bool use_qp = p.get_choice("solver", "analytic", {"analytic", "qp"}) == "qp";
+  whole_body::TrackingGains gains = whole_body::TrackingGains::yamane(nj);
+  const double kp_root = p.get_double("kp_root", 3.0, 0.0, 1e4);
+  const double kd_root = p.get_double("kd_root", 0.5, 0.0, 1e3);
+  const double kp_all = p.get_double("kp", 7.0, 0.0, 1e4);
+  const double kd_all = p.get_double("kd", 0.2, 0.0, 1e3);
+  gains.kp.setConstant(kp_all);
+  gains.kd.setConstant(kd_all);
+  gains.kp.segment<3>(3).setConstant(kp_root);  // u = [ω; v; q̇]: v is the root position's
+  gains.kd.segment<3>(3).setConstant(kd_root);
+  whole_body::WboOptions wo;
+  wo.w_b = Eigen::Vector2d::Constant(p.get_double("w_b", 1.0, 0.0, 1e9));
+  wo.w_q = p.get_double("w_q", 1.0, 1e-12, 1e9);
+  wo.w_p = p.get_double("w_p", 0.001, 0.0, 1e9);
+  wo.k_i = p.get_double("k_i", 10.0, 0.0, 1e6);
+  wo.mass_diagonal_scale = 1.0;  // the ID model process scales M (IV-B)
+  const double blend_time = p.get_double("blend_time", 2.0, 1e-3, 60.0);
+  const auto kp_pd = p.get_vector("posture_kp", std::vector<double>(n, 2000.0), n, 0.0, 1e6);
+  const auto kd_pd = p.get_vector("posture_kd", std::vector<double>(n, 50.0), n, 0.0, 1e5);
+  const auto tau_max = p.require_vector("tau_max", n, 0.0, 1e5);
+  whole_body::ContactQpOptions qo;
+  qo.mu = p.get_double("mu", 0.5, 1e-3, 10.0);
+  qo.min_normal_force = p.get_double("min_normal_force", 10.0, 0.0, 1e4);
+  qo.torque_limit = Eigen::Map<const Eigen::VectorXd>(tau_max.data(), nj);
+  const int expect_forces_readers = static_cast<int>(p.get_int("expect_forces_readers", 0, 0, 64));
+  auto dyn_in = node.reader<msg::DynamicsTerms>(p.get_string("dynamics_topic", "dynamics"),
+                                                runtime::qos::kControl);
+  auto bal_in = node.reader<msg::BalanceCommand>(p.get_string("balance_topic", "balance"),
+                                                 runtime::qos::kControl);
+  auto ref_in = node.reader<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
+                                                  runtime::qos::kControl);
+  auto cmd_out = std::make_unique<runtime::AsyncWriter<msg::TorqueCommand>>(
+      node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
+  auto forces_out = std::make_unique<runtime::AsyncWriter<msg::ContactForces>>(
+      node.participant(), p.get_string("forces_topic", "contact_forces"), runtime::qos::kControl);
+  std::unique_ptr<whole_body::FloatingBaseWbo> wbo;
+  std::unique_ptr<whole_body::ContactQp> qp;
+  try {
+    if (use_qp) {
+      qp = std::make_unique<whole_body::ContactQp>(nj, 2, wo, qo);
+    } else {
+      wbo = std::make_unique<whole_body::FloatingBaseWbo>(nj, 2, wo);
+    }
+  } catch (const std::invalid_argument& e) {
+    p.reject_component(std::string("floating_base: ") + e.what());
+  }
+  p.finish();
+
+  node.require(*dyn_in, 1, "reader");
+  node.require(*bal_in, 1, "reader");
+  node.require(*ref_in, 1, "reader");
+  node.require(*cmd_out, 1, "writer");
+  node.require(*forces_out, expect_forces_readers, "writer");
+  if (!node.wait_for_peers()) return;
+  node.set_state(runtime::LifecycleState::kActive);
+
+  whole_body::WboInput in = use_qp ? qp->make_input() : wbo->make_input();
+  whole_body::WboOutput out = use_qp ? qp->make_output() : wbo->make_output();
+  whole_body::ContactConsistency consistency(nu, 12);
+  whole_body::FloatingBaseReference ref;
+  ref.state.joint_positions = Eigen::VectorXd::Zero(nj);
+  ref.state.velocity = Eigen::VectorXd::Zero(nu);
+  ref.acceleration = Eigen::VectorXd::Zero(nu);
+  whole_body::FloatingBaseState cur;
+  cur.joint_positions = Eigen::VectorXd::Zero(nj);
+  cur.velocity = Eigen::VectorXd::Zero(nu);
+  Eigen::VectorXd qdd_hat = Eigen::VectorXd::Zero(nu);
+  Eigen::VectorXd jdot_u = Eigen::VectorXd::Zero(12);
+  Eigen::VectorXd q0 = Eigen::VectorXd::Zero(nj);
+  Eigen::VectorXd tau_pd = Eigen::VectorXd::Zero(nj), tau = Eigen::VectorXd::Zero(nj);
+  const whole_body::PostureBlend blend(blend_time);
+  runtime::InputWait wait(node.shutdown_guard());
+  wait.attach(*dyn_in);
+  wait.attach(*bal_in);
+  wait.attach(*ref_in);
+  runtime::CycleBuffer<msg::BalanceCommand> bals;
+  runtime::CycleBuffer<msg::ReferenceSample> refs;
+  msg::BalanceCommand bal_sample{};
+  msg::ReferenceSample ref_sample{};
+  runtime::PendingSample<msg::DynamicsTerms> dyn;
+  msg::TorqueCommand cmd{};
+  cmd.n_joints(static_cast<std::uint32_t>(nj));
+  msg::ContactForces cf{};
+  cf.n_contacts(2);
+  bool first = true;
+  double t_first = 0.0, t_prev = 0.0;
+  // The posture controller's torque: a PD about the first cycle's pose on
+  // top of the static holding torque of the current pose, g_q − J_qᵀ f̄,
+  // with f̄ the least-norm contact wrenches that carry the weight (J_bᵀ f̄ =
+  // g_b, the base rows of eq. (3) at rest).
+  Eigen::Matrix<double, 6, 12> jbt;
+  Eigen::Matrix<double, 6, 1> gb;
+  Eigen::Matrix<double, 12, 1> fbar;
+  Eigen::CompleteOrthogonalDecomposition<Eigen::Matrix<double, 6, 12>> cod(6, 12);
+  auto posture = [&](const msg::DynamicsTerms& d) {
+    for (int row = 0; row < 12; ++row) {
+      for (int c = 0; c < 6; ++c) jbt(c, row) = d.contact_jacobian()[static_cast<std::size_t>(row * nu + c)];
+    }
+    for (int c = 0; c < 6; ++c) gb[c] = d.gravity()[static_cast<std::size_t>(c)];
+    cod.compute(jbt);
+    fbar = cod.solve(gb);
+    for (int j = 0; j < nj; ++j) {
+      const auto u = static_cast<std::size_t>(j);
+      double jtf = 0.0;
+      for (int row = 0; row < 12; ++row) {
+        jtf += d.contact_jacobian()[static_cast<std::size_t>(row * nu + 6 + j)] * fbar[row];
+      }
+      const double hold = d.gravity()[u + 6] - jtf;
+      tau_pd[j] = hold + kp_pd[u] * (q0[j] - d.joint_position()[u]) - kd_pd[u] * d.velocity()[u + 6];
+    }
+  };
+
+  while (node.ok()) {
+    if (!wait.wait(std::chrono::milliseconds(100))) {
+      node.tick();
+      continue;
+    }
+    while (bal_in->take(bal_sample)) bals.store(bal_sample);
+    while (ref_in->take(ref_sample)) refs.store(ref_sample);
+    node.count_missed(dyn.drain(*dyn_in));
+    if (!dyn.pending()) continue;
+    const msg::DynamicsTerms& d = dyn.get();
+    const msg::BalanceCommand* bal = bals.match(d.cycle(), lockstep);
+    const msg::ReferenceSample* r = refs.match(d.cycle(), lockstep);
+    if (bal == nullptr || r == nullptr) continue;
+    if (!lockstep && (bal->cycle() != d.cycle() || r->cycle() != d.cycle())) node.count_late();
+    dyn.clear();
+    const auto t0 = monotonic_ns();
+    if (d.nu() != static_cast<std::uint32_t>(nu) || d.n_contacts() != 2 || r->n_joints() != n ||
+        !control::all_finite(d.joint_position().data(), n) ||
+        !control::all_finite(d.velocity().data(), static_cast<std::size_t>(nu)) ||
+        !control::all_finite(r->position().data(), n) || !control::all_finite(r->velocity().data(), n) ||
+        !control::all_finite(r->acceleration().data(), n) || !control::all_finite(bal->cop().data(), 2)) {
+      node.count_rejected();  // no command: the sim's watchdog decides
+      continue;
+    }
+    // The state, as the ID model estimated it.
+    for (int k = 0; k < 3; ++k) cur.base_position[k] = d.base_position()[static_cast<std::size_t>(k)];
+    cur.base_orientation = Eigen::Quaterniond(d.base_orientation()[0], d.base_orientation()[1],
+                                              d.base_orientation()[2], d.base_orientation()[3]);
+    for (int j = 0; j < nj; ++j) cur.joint_positions[j] = d.joint_position()[static_cast<std::size_t>(j)];
+    for (int i = 0; i < nu; ++i) cur.velocity[i] = d.velocity()[static_cast<std::size_t>(i)];
+    if (first) {
+      t_first = t_prev = d.sim_time();
+      q0 = cur.joint_positions;
+      ref.state.base_position = cur.base_position;
+      ref.state.base_orientation = cur.base_orientation;
+      // Eq. (16): each foot's initial COP, measured.
+      for (int f = 0; f < 2; ++f) {
+        humanoid::Vector6 w;
+        Eigen::Vector3d pt;
+        for (int k = 0; k < 6; ++k) w[k] = d.measured_wrench()[static_cast<std::size_t>(6 * f + k)];
+        for (int k = 0; k < 3; ++k) pt[k] = d.contact_point()[static_cast<std::size_t>(3 * f + k)];
+        Eigen::Vector2d c(pt.x(), pt.y());
+        humanoid::center_of_pressure(&w, &pt, 1, c);
+        in.initial_cops.col(f) = c;
+      }
+      if (qp) {
+        Eigen::Vector2d yaw;
+        for (int f = 0; f < 2; ++f) {
+          const double* R = d.contact_rotation().data() + 9 * f;
+          yaw[f] = std::atan2(R[3], R[0]);  // R(1,0), R(0,0)
+        }
+        qp->set_foot_yaw(yaw);
+      }
+    }
+    // The reference: joints from the reference topic, the base held.
+    for (int j = 0; j < nj; ++j) {
+      const auto u = static_cast<std::size_t>(j);
+      ref.state.joint_positions[j] = r->position()[u];
+      ref.state.velocity[6 + j] = r->velocity()[u];
+      ref.acceleration[6 + j] = r->acceleration()[u];
+    }
+    whole_body::desired_accelerations(gains, ref, cur, qdd_hat);  // eq. (1)
+    in.contact_jacobian = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        d.contact_jacobian().data(), 12, nu);
+    for (int i = 0; i < 12; ++i) jdot_u[i] = d.contact_bias()[static_cast<std::size_t>(i)];
+    consistency.apply(in.contact_jacobian, jdot_u, qdd_hat, in.desired_acceleration);  // eq. (2)
+    in.mass_matrix = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        d.mass_matrix().data(), nu, nu);
+    for (int i = 0; i < nu; ++i) {
+      in.bias[i] = d.bias()[static_cast<std::size_t>(i)];
+      in.external_force[i] = d.external_force()[static_cast<std::size_t>(i)];
+    }
+    for (int f = 0; f < 2; ++f) {
+      for (int k = 0; k < 3; ++k) in.contact_points(k, f) = d.contact_point()[static_cast<std::size_t>(3 * f + k)];
+    }
+    for (int i = 0; i < 12; ++i) in.measured_wrenches[i] = d.measured_wrench()[static_cast<std::size_t>(i)];
+    in.desired_cop = Eigen::Vector2d(bal->cop()[0], bal->cop()[1]);
+    in.dt = first ? 0.0 : d.sim_time() - t_prev;
+    posture(d);
+    in.fallback_torque = tau_pd;
+    const whole_body::WboStatus status = use_qp ? qp->solve(in, out) : wbo->solve(in, out);
+    const bool failed = status != whole_body::WboStatus::kOk;
+    if (failed) node.count_rejected();
+    const double s = blend.weight(d.sim_time() - t_first);
+    blend.blend(d.sim_time() - t_first, tau_pd, failed ? tau_pd : out.joint_torque, tau);
+    for (int j = 0; j < nj; ++j) {
+      const auto u = static_cast<std::size_t>(j);
+      const double v = std::isfinite(tau[j]) ? tau[j] : tau_pd[j];
+      cmd.torque()[u] = std::clamp(std::isfinite(v) ? v : 0.0, -tau_max[u], tau_max[u]);
+    }
+    t_prev = d.sim_time();
+    first = false;
+    cmd.cycle(d.cycle());
+    cmd.sim_time(d.sim_time());
+    cmd.source_stamp_ns(d.source_stamp_ns());
+    cmd.stamp_ns(monotonic_ns());
+    cmd_out->write(cmd);
+    // What the optimizer chose against what the feet measure.
+    Eigen::Vector2d cop_opt = in.desired_cop, cop_meas = in.desired_cop;
+    {
+      humanoid::Vector6 w[2], m[2];
+      Eigen::Vector3d pt[2];
+      for (int f = 0; f < 2; ++f) {
+        for (int k = 0; k < 6; ++k) {
+          w[f][k] = out.contact_wrenches[6 * f + k];
+          m[f][k] = in.measured_wrenches[6 * f + k];
+        }
+        pt[f] = in.contact_points.col(f);
+      }
+      humanoid::center_of_pressure(w, pt, 2, cop_opt);
+      humanoid::center_of_pressure(m, pt, 2, cop_meas);
+    }
+    for (int i = 0; i < 12; ++i) {
+      cf.optimized()[static_cast<std::size_t>(i)] = std::isfinite(out.contact_wrenches[i]) ? out.contact_wrenches[i] : 0.0;
+      cf.measured()[static_cast<std::size_t>(i)] = in.measured_wrenches[i];
+    }
+    cf.cop_desired({in.desired_cop.x(), in.desired_cop.y()});
+    cf.cop_optimized({cop_opt.x(), cop_opt.y()});
+    cf.cop_measured({cop_meas.x(), cop_meas.y()});
+    cf.blend(s);
+    cf.cost(std::isfinite(out.objective) ? out.objective : 0.0);
+    cf.flags(failed ? msg::kWboFallback : 0u);
+    cf.cycle(d.cycle());
+    cf.sim_time(d.sim_time());
+    cf.stamp_ns(monotonic_ns());
+    forces_out->write(cf);
+    const auto t1 = monotonic_ns();
+    node.cycle_done(d.cycle(), d.sim_time(), t1 - t0, t1 - d.source_stamp_ns());
+  }
+}
+
+}  // namespace skinwbc::wbo

@@ -1,0 +1,60 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  The humanoid standing and balancing (Yamane et al., Sec. V-B): Atlas v4 in
+  Simbody, the ID model process (root pose from the feet, dynamics terms,
+  model-uncertainty handling), the balance controller (inverted pendulum on
+  a mobile base, pole placement at the paper's poles) and the whole-body
+  optimizer in floating-base mode, at 500 Hz in lock-step. The reference is
+  the initial pose, held (deploy/motions/stand.motion); pushes are set on
+  the sim (`pushes`) or sent on the `push` topic.
+
+    sim ─joint_state, foot_ft─▶ humanoid_id ─dynamics─▶ balance ─balance─▶ wbo ─torque_command─▶ sim
+         └joint_state─▶ trajectory ─reference─▶ humanoid_id, wbo     dynamics ─────────────────▶ wbo
+
+  Joint order everywhere (the URDF's tree order):
+  back_bkz,back_bky,back_bkx,l_arm_shz,l_arm_shx,l_arm_ely,l_arm_elx,l_arm_wry,l_arm_wrx,neck_ry,r_arm_shz,r_arm_shx,r_arm_ely,r_arm_elx,r_arm_wry,r_arm_wrx,l_leg_hpz,l_leg_hpx,l_leg_hpy,l_leg_kny,l_leg_aky,l_leg_akx,r_leg_hpz,r_leg_hpx,r_leg_hpy,r_leg_kny,r_leg_aky,r_leg_akx
+-->
+<graph name="humanoid_stand" domain="23">
+  <component name="sim" executable="skinwbc_sim">
+    <param name="robot" value="atlas"/>
+    <param name="mode" value="lockstep"/>
+    <param name="dt" value="0.002"/>
+    <param name="duration" value="10"/>
+    <param name="seed" value="1"/>
+    <param name="watchdog_timeout" value="0.05"/>
+    <!-- joint_state readers: trajectory, humanoid_id; foot_ft: humanoid_id -->
+    <param name="expect_readers" value="2"/>
+    <param name="expect_sensor_readers" value="1"/>
+  </component>
+
+  <component name="trajectory" executable="skinwbc_trajectory_source">
+    <param name="source" value="motion"/>
+    <param name="motion_file" value="motions/stand.motion"/>
+    <param name="joint_names" value="back_bkz,back_bky,back_bkx,l_arm_shz,l_arm_shx,l_arm_ely,l_arm_elx,l_arm_wry,l_arm_wrx,neck_ry,r_arm_shz,r_arm_shx,r_arm_ely,r_arm_elx,r_arm_wry,r_arm_wrx,l_leg_hpz,l_leg_hpx,l_leg_hpy,l_leg_kny,l_leg_aky,l_leg_akx,r_leg_hpz,r_leg_hpx,r_leg_hpy,r_leg_kny,r_leg_aky,r_leg_akx"/>
+    <param name="dt" value="0.002"/>
+  </component>
+
+  <!-- The model's CAD is the URDF; mass_scale / mass_matrix_scale make it wrong or compensate (IV-B). -->
+  <component name="humanoid_id" executable="skinwbc_humanoid_id">
+    <param name="mass_scale" value="1.0"/>
+    <param name="mass_matrix_scale" value="1.0"/>
+    <!-- dynamics readers: balance, wbo -->
+    <param name="expect_readers" value="2"/>
+  </component>
+
+  <component name="balance" executable="skinwbc_balance">
+    <param name="design" value="pole_placement"/>
+    <param name="dt" value="0.002"/>
+  </component>
+
+  <component name="wbo" executable="skinwbc_wbo">
+    <param name="mode" value="floating_base"/>
+    <param name="n_joints" value="28"/>
+    <param name="solver" value="analytic"/>
+    <param name="blend_time" value="2.0"/>
+    <!-- the URDF's effort limits, N m -->
+    <param name="tau_max" value="62 245 163 198 159 106 159 106 56 5 198 159 106 159 106 56 150 257 400 246 350 45 150 257 400 246 350 45"/>
+    <param name="posture_kp" value="1000 1000 1000 200 200 200 200 50 50 20 200 200 200 200 50 50 1000 1000 1000 1000 1000 1000 1000 1000 1000 1000 1000 1000"/>
+    <param name="posture_kd" value="50 50 50 10 10 10 10 2.5 2.5 1 10 10 10 10 2.5 2.5 50 50 50 50 50 50 50 50 50 50 50 50"/>
+  </component>
+</graph>
