@@ -1,6 +1,14 @@
 # Simbody model of the 4-DoF iCub-like arm: plain C++, no DDS. The sim process
 # and the inverse-dynamics component link it; headers are included as
 # "sim/arm_model.h" and "sim/arm_params.h".
+# Debian builds Simbody without NDEBUG, and the layout of SimTKcommon's
+# inline State code depends on NDEBUG: a Release translation unit (-DNDEBUG)
+# that includes Simbody's headers disagrees with the installed library (a
+# crash in realizeTopology() measured), and two such units compiled
+# differently in one executable disagree with each other. So everything here
+# (and in humanoid/) is compiled as the library was.
+add_compile_options(-UNDEBUG)
+
 add_library(skinwbc_arm_model STATIC
   arm_model.cc
   arm_params.cc

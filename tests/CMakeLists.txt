@@ -25,6 +25,7 @@ skinwbc_unit_test(sensor_filters_test skinwbc_sensors)
 skinwbc_unit_test(gating_test skinwbc_gating)
 skinwbc_unit_test(arm_hardware_test skinwbc_arm_hardware)
 skinwbc_unit_test(arm_model_test skinwbc_arm_model)
+target_compile_options(arm_model_test PRIVATE -UNDEBUG)  # includes Simbody: see sim/CMakeLists.txt
 skinwbc_unit_test(arm_sensors_test skinwbc_arm_sensors)
 skinwbc_unit_test(recording_test skinwbc_recording)
 target_compile_definitions(recording_test PRIVATE SKINWBC_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/skinwbc.idl")

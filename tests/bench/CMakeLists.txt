@@ -9,7 +9,7 @@ target_link_libraries(skinwbc_hop_bench PRIVATE skinwbc_runtime skinwbc_launcher
 # The GP of components/gp against scikit-learn on the same data; the peer is
 # gp_sklearn.py and gp_vs_sklearn.sh runs both (docs/PERFORMANCE.md).
 add_executable(skinwbc_gp_bench gp_bench.cc)
-target_compile_options(skinwbc_gp_bench PRIVATE ${SKINWBC_WARNINGS})
+target_compile_options(skinwbc_gp_bench PRIVATE ${SKINWBC_WARNINGS} -UNDEBUG)  # includes Simbody: see sim/CMakeLists.txt
 target_link_libraries(skinwbc_gp_bench PRIVATE skinwbc_gp skinwbc_arm_model CLI11::CLI11)
 
 # Per-cycle compute of each component's algorithm, no DDS (Google Benchmark;
