@@ -1,0 +1,5 @@
+# Unit tests of the Atlas humanoid (sim/humanoid): URDF loader, controller-side
+# dynamics, plant. Included from tests/CMakeLists.txt.
+skinwbc_unit_test(urdf_robot_test skinwbc_humanoid)
+skinwbc_unit_test(humanoid_dynamics_test skinwbc_humanoid)
+skinwbc_unit_test(humanoid_model_test skinwbc_humanoid)
