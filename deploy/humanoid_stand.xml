@@ -54,7 +54,8 @@
     <param name="blend_time" value="2.0"/>
     <!-- the URDF's effort limits, N m -->
     <param name="tau_max" value="62 245 163 198 159 106 159 106 56 5 198 159 106 159 106 56 150 257 400 246 350 45 150 257 400 246 350 45"/>
-    <param name="posture_kp" value="1000 1000 1000 200 200 200 200 50 50 20 200 200 200 200 50 50 1000 1000 1000 1000 1000 1000 1000 1000 1000 1000 1000 1000"/>
-    <param name="posture_kd" value="50 50 50 10 10 10 10 2.5 2.5 1 10 10 10 10 2.5 2.5 50 50 50 50 50 50 50 50 50 50 50 50"/>
+    <!-- the posture PD of the first 0.5 s and the blend: 4 Hz, critically damped -->
+    <param name="posture_frequency" value="4"/>
+    <param name="posture_damping" value="1"/>
   </component>
 </graph>

@@ -12,10 +12,12 @@
 /// pendulum's base, the COP, starts at the measured COP of the first cycle
 /// and then follows the controller's own desired COP (`cop_input =
 /// desired`, the default) or the measured one (`cop_input = measured`). A
+/// desired COP is clamped to `cop_box` about the first COP (`clamp_cop`). A
 /// sample the controller refuses (non-finite, COM not above the COP) is
 /// counted as rejected and the previous command repeated, so the loop
 /// never stalls and nothing non-finite is sent.
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -63,8 +65,10 @@ int main(int argc, char** argv) {
     const bool cop_measured = p.get_choice("cop_input", "desired", {"desired", "measured"}) == "measured";
     // A support box for the desired COP: x_min y_min x_max y_max, m, about
     // the first cycle's COP (off unless clamp_cop).
-    const bool clamp = p.get_bool("clamp_cop", false);
-    const auto box = p.get_vector("cop_box", {-0.08, -0.15, 0.12, 0.15}, 4, -2.0, 2.0);
+    // On by default: a desired COP outside the feet is one no contact force
+    // can give, and an unclamped pendulum that cannot be balanced runs away.
+    const bool clamp = p.get_bool("clamp_cop", true);
+    const auto box = p.get_vector("cop_box", {-0.08, -0.12, 0.10, 0.12}, 4, -2.0, 2.0);
     auto in = node.reader<msg::DynamicsTerms>(p.get_string("dynamics_topic", "dynamics"), runtime::qos::kControl);
     auto out = std::make_unique<runtime::AsyncWriter<msg::BalanceCommand>>(
         node.participant(), p.get_string("balance_topic", "balance"), runtime::qos::kControl);
@@ -84,6 +88,8 @@ int main(int argc, char** argv) {
     balance::BalanceOutput bo;
     msg::BalanceCommand cmd{};
     Eigen::Vector2d cop = Eigen::Vector2d::Zero();
+    std::uint64_t refused = 0;
+    const char* why = "";
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
@@ -120,13 +126,22 @@ int main(int argc, char** argv) {
         bi.cop = cop;
         ctl->update(bi, bo);
         cop = bo.cop_desired;
-      } catch (const std::invalid_argument&) {
+      } catch (const std::invalid_argument& e) {
         if (!ctl) throw;  // a first sample it cannot balance: a configuration error
         ok = false;
-      } catch (const std::runtime_error&) {
+        why = e.what();
+      } catch (const std::runtime_error& e) {
         ok = false;
+        why = e.what();
       }
-      if (!ok) node.count_rejected();  // the previous command goes out again
+      if (!ok) {  // the previous command goes out again
+        node.count_rejected();
+        if (++refused == 1 || refused % 1000 == 0) {
+          std::fprintf(stderr, "balance: cycle %llu refused (%llu so far): %s\n",
+                       static_cast<unsigned long long>(d.cycle()),
+                       static_cast<unsigned long long>(refused), why);
+        }
+      }
       cmd.cop({cop.x(), cop.y()});
       cmd.com_reference({bi.com_reference.x(), bi.com_reference.y(), bi.com_reference.z()});
       for (int i = 0; i < 8; ++i) cmd.state()[static_cast<std::size_t>(i)] = bo.state[i];

@@ -22,20 +22,23 @@
 ///     (sim/humanoid/humanoid_dynamics.h, a model whose masses are
 ///     `mass_scale` times the URDF's: a CAD that is off), with Yamane's
 ///     model-uncertainty handling (IV-B): the diagonal of M scaled by
-///     `mass_matrix_scale` (1.3 in the paper), a constant COM offset fixed
-///     at the first cycle so that the COM is above the measured COP, and the
-///     external-force estimate h = S τ_J⁰ + J_cᵀ f_c⁰ − g(q⁰) (eq. 14) from
-///     the first cycle's joint torques and contact wrenches.
+///     `mass_matrix_scale` (1.3 in the paper), a constant COM offset so that
+///     the COM is above the measured COP, and the external-force estimate
+///     h = S τ_J⁰ + J_cᵀ f_c⁰ − g(q⁰) (eq. 14), both from the means over
+///     the cycles of [estimate_time − estimate_window, estimate_time]
+///     (0.2–0.3 s) while the posture controller holds the robot at rest; 0
+///     and flagged (bit 1) until then.
 ///  4. The measured contact wrenches: each ankle sample moved to its foot's
 ///     contact point (humanoid/foot_wrench.h).
 ///  5. The reference COM: the model's COM at the reference pose on the
 ///     first cycle's root pose, plus the offset; without a reference topic,
-///     the first cycle's COM (the robot holds its initial pose).
+///     the COM when the estimates are made (the robot holds its pose).
 ///
 /// A state or sensor sample with the wrong size or a non-finite value is
 /// rejected and counted; nothing is published for it. If the contact
 /// points are degenerate the previous root pose is kept (flag bit 0).
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -78,6 +81,8 @@ int main(int argc, char** argv) {
     const bool com_from_cop = p.get_bool("com_offset_from_cop", true);
     const auto com_extra = p.get_vector("com_offset", {0.0, 0.0, 0.0}, 3, -1.0, 1.0);
     const bool estimate_h = p.get_bool("estimate_h", true);
+    const double estimate_time = p.get_double("estimate_time", 2.8, 0.0, 60.0);
+    const double estimate_window = p.get_double("estimate_window", 0.3, 0.0, 60.0);
     const auto base_xy = p.get_vector("initial_base_xy", {0.0, 0.0}, 2, -100.0, 100.0);
     const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
     const std::string ref_topic = p.get_string("reference_topic", "reference");
@@ -148,7 +153,10 @@ int main(int argc, char** argv) {
     Eigen::Vector3d com_ref_fixed = Eigen::Vector3d::Zero();
     humanoid::Vector6 sensor, wrench[2];
     Eigen::Vector3d cpoint[2];
-    bool first = true;
+    bool first = true, estimated = false;
+    Eigen::VectorXd h_sum = Eigen::VectorXd::Zero(nu);
+    Eigen::Vector2d cop_sum = Eigen::Vector2d::Zero();
+    int h_count = 0, cop_count = 0;
 
     auto corners_in_root = [&] {
       int k = 0;
@@ -271,24 +279,44 @@ int main(int argc, char** argv) {
       }
       Eigen::Vector3d com = dyn.com_position();  // includes the fixed `com_offset` option (0 here)
       if (first) {
-        // Yamane IV-B: the robot starts at rest, so its COM is above the
-        // COP; the model's COM height is taken as right.
-        Eigen::Vector2d cop;
-        if (com_from_cop && humanoid::center_of_pressure(wrench, cpoint, 2, cop)) {
-          com_offset.x() += cop.x() - com.x();
-          com_offset.y() += cop.y() - com.y();
-        }
-        if (estimate_h) {  // eq. (14)
-          Stau.setZero();
-          for (int j = 0; j < nj; ++j) Stau[6 + j] = st.torque()[static_cast<std::size_t>(j)];
-          h = Stau - grav;
-          for (int f = 0; f < 2; ++f) {
-            h += dyn.contact_jacobian(f == 0 ? Foot::kLeft : Foot::kRight).transpose() * wrench[f];
-          }
-        }
         first_pos = base_pos;
         first_quat = base_quat;
-        com_ref_fixed = com + com_offset;
+      }
+      // Yamane IV-B: the robot stands at rest under the posture controller
+      // first; over [estimate_time − estimate_window, estimate_time] the
+      // mean COP (its COM is above it; the model's COM height is taken as
+      // right) and the mean of eq. (14)'s h are taken. Cycle 0 will not do:
+      // no torque has been applied yet, so the joints are not in static
+      // equilibrium and the ankle sensors read something else.
+      if (!estimated) {
+        const double t = st.sim_time();
+        if (t >= estimate_time - estimate_window - 1e-9) {
+          Eigen::Vector2d cop;
+          if (humanoid::center_of_pressure(wrench, cpoint, 2, cop)) {
+            cop_sum += cop - com.head<2>();
+            ++cop_count;
+          }
+          Stau.setZero();
+          for (int j = 0; j < nj; ++j) Stau[6 + j] = st.torque()[static_cast<std::size_t>(j)];
+          Stau -= grav;
+          h_sum += Stau;
+          for (int f = 0; f < 2; ++f) {
+            h_sum.noalias() += dyn.contact_jacobian(f == 0 ? Foot::kLeft : Foot::kRight).transpose() * wrench[f];
+          }
+          ++h_count;
+        }
+        if (t >= estimate_time - 1e-9) {
+          estimated = true;
+          if (com_from_cop && cop_count > 0) com_offset.head<2>() += cop_sum / static_cast<double>(cop_count);
+          if (estimate_h) h = h_sum / static_cast<double>(h_count);  // eq. (14)
+          std::printf("humanoid_id: at t = %.3f s: COM offset (%.4f, %.4f, %.4f) m from %d COPs; h %s "
+                      "(|h| base %.2f, joints %.2f)\n",
+                      t, com_offset.x(), com_offset.y(), com_offset.z(), cop_count,
+                      estimate_h ? "estimated" : "not estimated", h.head<6>().norm(), h.tail(nj).norm());
+          std::fflush(stdout);
+        }
+        com_ref_fixed = com + com_offset;  // held from here on
+        flags |= msg::kModelEstimating;
       }
       com += com_offset;
       const Eigen::Vector3d vcom = dyn.com_velocity();

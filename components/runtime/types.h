@@ -16,6 +16,7 @@ inline constexpr unsigned kWrenchTaring = 1u;     // Wrench::flags (F/T reader o
 inline constexpr unsigned kMaxDof = SKINWBC_MAX_DOF;
 inline constexpr unsigned kMaxContacts = SKINWBC_MAX_CONTACTS;
 inline constexpr unsigned kEstimateDegenerate = 1u;  // DynamicsTerms::flags
+inline constexpr unsigned kModelEstimating = 2u;     // DynamicsTerms::flags: h, COM offset not yet estimated
 inline constexpr unsigned kWboFallback = 1u;         // ContactForces::flags
 }  // namespace skinwbc::msg
 

@@ -21,12 +21,16 @@
 ///            analytically (`solver = analytic`), or as the QP with
 ///            unilateral normal forces, friction pyramids, COP in the sole
 ///            and torque limits (`solver = qp`, beyond the paper);
-///   blend    the first `blend_time` s (2 in the paper) go from a PD
+///   blend    over `blend_time` s (2 in the paper) from a PD
 ///            posture controller, τ_PD = g_q − J_qᵀ f̄ + K_P (q⁰ − q) − K_D q̇
+///            (K_P, K_D per joint from its inertia: `posture_frequency`,
+///            `posture_damping`)
 ///            (q⁰ the first cycle's pose; f̄ the least-norm contact wrenches
 ///            that carry the robot's weight: the static holding torque), to
 ///            the optimizer's τ_J.
-/// Initial foot COPs of eq. (16) are the first cycle's measured ones.
+/// The blend starts `blend_start` s (0.5) after the first cycle, once the
+/// ID model has estimated h and the COM offset; eq. (16)'s initial foot
+/// COPs are the ones measured then, and eq. (17)'s integral starts there.
 ///
 /// A failed solve (singular J_c, non-finite input, infeasible QP) sends the
 /// PD posture command instead, counted as rejected and flagged in
@@ -36,6 +40,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include <Eigen/Dense>
@@ -76,8 +81,17 @@ void run_floating_base(runtime::Node& node) {
   wo.k_i = p.get_double("k_i", 10.0, 0.0, 1e6);
   wo.mass_diagonal_scale = 1.0;  // the ID model process scales M (IV-B)
   const double blend_time = p.get_double("blend_time", 2.0, 1e-3, 60.0);
-  const auto kp_pd = p.get_vector("posture_kp", std::vector<double>(n, 2000.0), n, 0.0, 1e6);
-  const auto kd_pd = p.get_vector("posture_kd", std::vector<double>(n, 50.0), n, 0.0, 1e5);
+  // The posture controller alone until then: the ID model estimates h and
+  // the COM offset over its first 0.3 s.
+  const double blend_start = p.get_double("blend_start", 0.0, 0.0, 60.0);
+  // The posture PD per joint from its own inertia M_jj at the first cycle:
+  // K_P = M_jj ω², K_D = 2 ζ ω M_jj — one bandwidth for every joint, so a
+  // light joint (a hip yaw, the neck) gets gains it can take at this rate.
+  // (One stiffness for all chattered at the Nyquist rate on the hip yaws
+  // and the back at 500 Hz: K_D dt / M_jj near 1.)
+  const double posture_w = 2.0 * M_PI * p.get_double("posture_frequency", 4.0, 0.01, 100.0);
+  const double posture_zeta = p.get_double("posture_damping", 1.0, 0.0, 10.0);
+  std::vector<double> kp_pd(n, 0.0), kd_pd(n, 0.0);
   const auto tau_max = p.require_vector("tau_max", n, 0.0, 1e5);
   whole_body::ContactQpOptions qo;
   qo.mu = p.get_double("mu", 0.5, 1e-3, 10.0);
@@ -143,7 +157,8 @@ void run_floating_base(runtime::Node& node) {
   cmd.n_joints(static_cast<std::uint32_t>(nj));
   msg::ContactForces cf{};
   cf.n_contacts(2);
-  bool first = true;
+  bool first = true, started = false;
+  std::uint64_t failures = 0;
   double t_first = 0.0, t_prev = 0.0;
   // The posture controller's torque: a PD about the first cycle's pose on
   // top of the static holding torque of the current pose, g_q − J_qᵀ f̄,
@@ -204,9 +219,27 @@ void run_floating_base(runtime::Node& node) {
     if (first) {
       t_first = t_prev = d.sim_time();
       q0 = cur.joint_positions;
+      for (int j = 0; j < nj; ++j) {
+        const double mjj = d.mass_matrix()[static_cast<std::size_t>((6 + j) * nu + 6 + j)];
+        kp_pd[static_cast<std::size_t>(j)] = mjj * posture_w * posture_w;
+        kd_pd[static_cast<std::size_t>(j)] = 2.0 * posture_zeta * posture_w * mjj;
+      }
       ref.state.base_position = cur.base_position;
       ref.state.base_orientation = cur.base_orientation;
-      // Eq. (16): each foot's initial COP, measured.
+      if (qp) {
+        Eigen::Vector2d yaw;
+        for (int f = 0; f < 2; ++f) {
+          const double* R = d.contact_rotation().data() + 9 * f;
+          yaw[f] = std::atan2(R[3], R[0]);  // R(1,0), R(0,0)
+        }
+        qp->set_foot_yaw(yaw);
+      }
+    }
+    if (!started && d.sim_time() - t_first >= blend_start - 1e-9) {
+      // The optimizer takes over from here: eq. (16)'s initial foot COPs
+      // are the measured ones of this moment, at rest under the posture
+      // controller, and eq. (17)'s integral starts from zero.
+      started = true;
       for (int f = 0; f < 2; ++f) {
         humanoid::Vector6 w;
         Eigen::Vector3d pt;
@@ -217,12 +250,9 @@ void run_floating_base(runtime::Node& node) {
         in.initial_cops.col(f) = c;
       }
       if (qp) {
-        Eigen::Vector2d yaw;
-        for (int f = 0; f < 2; ++f) {
-          const double* R = d.contact_rotation().data() + 9 * f;
-          yaw[f] = std::atan2(R[3], R[0]);  // R(1,0), R(0,0)
-        }
-        qp->set_foot_yaw(yaw);
+        qp->wbo().reset_force_feedback();
+      } else {
+        wbo->reset_force_feedback();
       }
     }
     // The reference: joints from the reference topic, the base held.
@@ -248,14 +278,22 @@ void run_floating_base(runtime::Node& node) {
     }
     for (int i = 0; i < 12; ++i) in.measured_wrenches[i] = d.measured_wrench()[static_cast<std::size_t>(i)];
     in.desired_cop = Eigen::Vector2d(bal->cop()[0], bal->cop()[1]);
-    in.dt = first ? 0.0 : d.sim_time() - t_prev;
+    in.dt = first || !started ? 0.0 : d.sim_time() - t_prev;
     posture(d);
     in.fallback_torque = tau_pd;
     const whole_body::WboStatus status = use_qp ? qp->solve(in, out) : wbo->solve(in, out);
     const bool failed = status != whole_body::WboStatus::kOk;
-    if (failed) node.count_rejected();
-    const double s = blend.weight(d.sim_time() - t_first);
-    blend.blend(d.sim_time() - t_first, tau_pd, failed ? tau_pd : out.joint_torque, tau);
+    if (failed) {
+      node.count_rejected();
+      if (++failures == 1 || failures % 1000 == 0) {
+        std::fprintf(stderr, "wbo: cycle %llu: solve failed (%s; %llu so far): PD posture command sent\n",
+                     static_cast<unsigned long long>(d.cycle()), whole_body::to_string(status),
+                     static_cast<unsigned long long>(failures));
+      }
+    }
+    const double tb = d.sim_time() - t_first - blend_start;
+    const double s = blend.weight(tb);
+    blend.blend(tb, tau_pd, failed ? tau_pd : out.joint_torque, tau);
     for (int j = 0; j < nj; ++j) {
       const auto u = static_cast<std::size_t>(j);
       const double v = std::isfinite(tau[j]) ? tau[j] : tau_pd[j];
