@@ -52,6 +52,14 @@
     <param name="n_joints" value="28"/>
     <param name="solver" value="analytic"/>
     <param name="blend_time" value="2.0"/>
+    <!-- eq. (1): the paper's stiffness (V-A); damping critical, 2 sqrt(kp) -->
+    <param name="kp_root" value="3"/>
+    <param name="kp" value="7"/>
+    <!-- eqs. (4)-(9), (15), (17): the paper's weights and gain -->
+    <param name="w_b" value="1"/>
+    <param name="w_q" value="1"/>
+    <param name="w_p" value="0.001"/>
+    <param name="k_i" value="10"/>
     <!-- the URDF's effort limits, N m -->
     <param name="tau_max" value="62 245 163 198 159 106 159 106 56 5 198 159 106 159 106 56 150 257 400 246 350 45 150 257 400 246 350 45"/>
     <!-- the posture PD of the first 0.5 s and the blend: 4 Hz, critically damped -->

@@ -14,7 +14,8 @@
 ///   eq. (1)  desired accelerations of every DoF; the base's reference is
 ///            its first estimated pose, held (the reference motions move the
 ///            joints only); gains `kp_root`/`kd_root` for the root position,
-///            `kp`/`kd` for every other DoF (the paper's 3/0.5 and 7/0.2);
+///            `kp`/`kd` for every other DoF: the paper's k_p (3, 7), damping
+///            2 √k_p (the paper's hardware k_d 0.5, 0.2 on request);
 ///   eq. (2)  made contact-consistent with the pseudo-inverse of J_c;
 ///   eqs. (3)-(9), (15)-(19)  τ_J and f_c minimising Z_b + Z_q + Z_p
 ///            subject to the equation of motion with h and J_cᵀΔf, solved
@@ -66,10 +67,15 @@ void run_floating_base(runtime::Node& node) {
   const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
   const bool use_qp = p.get_choice("solver", "analytic", {"analytic", "qp"}) == "qp";
   whole_body::TrackingGains gains = whole_body::TrackingGains::yamane(nj);
+  // Stiffness: the paper's (V-A). Damping: critical, 2 √k_p. The paper's
+  // hardware values, k_d = 0.5 and 0.2, were cut for noisy velocities (its
+  // simulation study [1] used "significantly" larger ones); at ζ = 0.04 the
+  // simulated Atlas bobs 1.7 cm and falls after a 20 N s push (measured,
+  // docs/YAMANE.md). kd_root / kd give the paper's back.
   const double kp_root = p.get_double("kp_root", 3.0, 0.0, 1e4);
-  const double kd_root = p.get_double("kd_root", 0.5, 0.0, 1e3);
+  const double kd_root = p.get_double("kd_root", 2.0 * std::sqrt(kp_root), 0.0, 1e3);
   const double kp_all = p.get_double("kp", 7.0, 0.0, 1e4);
-  const double kd_all = p.get_double("kd", 0.2, 0.0, 1e3);
+  const double kd_all = p.get_double("kd", 2.0 * std::sqrt(kp_all), 0.0, 1e3);
   gains.kp.setConstant(kp_all);
   gains.kd.setConstant(kd_all);
   gains.kp.segment<3>(3).setConstant(kp_root);  // u = [ω; v; q̇]: v is the root position's
