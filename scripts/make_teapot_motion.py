@@ -27,11 +27,13 @@ arms stretch out sideways):
   and with level pelvis the foot stays level while hpy + kny + aky = 0.
 
 Key poses (rad; joints not named keep their previous value):
-  stand   arms hanging slightly out, elbows a little bent
-            l_arm: shz 0, shx -1.3, ely 1.57, elx 0.3
-            r_arm: shz 0, shx  1.3, ely 1.57, elx -0.3
-          knees slightly bent, feet level (hpy + kny + aky = 0)
-            legs: hpz 0, hpx 0, hpy -0.25, kny 0.5, aky -0.25, akx 0
+  stand   the sim's initial stance (sim::atlas_crouched_stance), so that
+          the offsets to the robot's initial pose (Yamane V-A) are ~0:
+          arms hanging slightly out, elbows a little bent
+            l_arm: shz 0, shx -1.3, ely 0.3, elx 0.3
+            r_arm: shz 0, shx  1.3, ely 0.3, elx -0.3
+          knees bent, feet level (hpy + kny + aky = 0)
+            legs: hpz 0, hpx 0, hpy -0.35, kny 0.7, aky -0.35, akx 0
           torso upright: back_bkz = back_bky = back_bkx = 0
   handle  "here is my handle": left hand on the hip, the shoulder abducted
           (elbow out to the side and slightly back), the elbow bent so the
@@ -43,7 +45,7 @@ Key poses (rad; joints not named keep their previous value):
   pour    "tip me over and pour me out": lean the torso toward the spout
           (the right) and bend both knees equally, feet kept level
             back_bkx 0.2
-            legs (both): hpy -0.35, kny 0.7, aky -0.35
+            legs (both): hpy -0.45, kny 0.9, aky -0.45
 
 Timeline (s): 0-1 stand (rest), 1-3 -> handle, 3-5 -> spout, 5-6 hold,
 6-8 -> pour, 8-9 hold, 9-11 -> stand, 11-12 stand (rest).
@@ -94,15 +96,17 @@ def legs(hpy, kny, aky):
     return out
 
 
+# The sim's initial stance (sim::atlas_crouched_stance), so the offsets of
+# Yamane V-A are ~0 and keep every joint inside its range.
 STAND = {"back_bkz": 0.0, "back_bky": 0.0, "back_bkx": 0.0,
-         "l_arm_shz": 0.0, "l_arm_shx": -1.3, "l_arm_ely": 1.57, "l_arm_elx": 0.3,
-         "r_arm_shz": 0.0, "r_arm_shx": 1.3, "r_arm_ely": 1.57, "r_arm_elx": -0.3}
-STAND.update(legs(-0.25, 0.5, -0.25))
+         "l_arm_shz": 0.0, "l_arm_shx": -1.3, "l_arm_ely": 0.3, "l_arm_elx": 0.3,
+         "r_arm_shz": 0.0, "r_arm_shx": 1.3, "r_arm_ely": 0.3, "r_arm_elx": -0.3}
+STAND.update(legs(-0.35, 0.7, -0.35))
 
 HANDLE = dict(STAND, l_arm_shz=0.2, l_arm_shx=-0.9, l_arm_ely=3.0, l_arm_elx=1.9)
 SPOUT = dict(HANDLE, r_arm_shz=0.0, r_arm_shx=0.25, r_arm_ely=0.3, r_arm_elx=-1.4)
 POUR = dict(SPOUT, back_bkx=0.2)
-POUR.update(legs(-0.35, 0.7, -0.35))
+POUR.update(legs(-0.45, 0.9, -0.45))
 
 # (time at which the pose is reached, pose); consecutive equal poses = hold.
 KEYS = [
