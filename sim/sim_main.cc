@@ -647,6 +647,8 @@ void run_humanoid(runtime::Node& node) {
   const double resend_period = p.get_double("resend_period", 0.05, 1e-3, 10.0);
   const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 0, 64));
   const int sensor_readers = static_cast<int>(p.get_int("expect_sensor_readers", 1, 0, 64));
+  // Readers of humanoid_truth to wait for (a recorder that wants cycle 0).
+  const int truth_readers = static_cast<int>(p.get_int("expect_truth_readers", 0, 0, 64));
   const std::string push_topic = p.get_string("push_topic", "push");
   auto cmd_in = std::make_unique<runtime::Inbox<msg::TorqueCommand>>(
       node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
@@ -675,6 +677,7 @@ void run_humanoid(runtime::Node& node) {
   }
   node.require(*state_out, expect_readers, "writer");
   node.require(*ft_out, sensor_readers, "writer");
+  node.require(*truth_out, truth_readers, "writer");
   if (!node.wait_for_peers()) return;
   HumanoidIo io{node, *hw, *state_out, *ft_out, *truth_out};
   io.push_in = push_in.get();

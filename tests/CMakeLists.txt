@@ -71,6 +71,10 @@ skinwbc_integration_test(record_test skinwbc_recording skinwbc_gating skinwbc_gp
 target_compile_definitions(record_test PRIVATE
   SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")
 add_dependencies(record_test skinwbc_record skinwbc_recording_tool)
+skinwbc_integration_test(humanoid_test skinwbc_recording Eigen3::Eigen)
+target_compile_definitions(humanoid_test PRIVATE
+  SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")
+add_dependencies(humanoid_test skinwbc_record skinwbc_humanoid_id skinwbc_balance)
 skinwbc_integration_test(calandra_graph_test skinwbc_experiment_runs)
 target_compile_definitions(calandra_graph_test PRIVATE
   SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")

@@ -1,0 +1,362 @@
+// The humanoid graph end to end (Yamane et al.): the Simbody Atlas, the
+// humanoid ID model, the balance controller and the floating-base
+// optimizer as separate processes in lock-step on DDS, with a recorder;
+// the assertions are on the recorded ground truth. Each test its own DDS
+// domain (50-53).
+//
+//   Stands60s            60 s of sim time standing: up, both feet down,
+//                        optimised and measured contact forces agree after
+//                        the blend (the error printed)
+//   SurvivesPushes       three 20 N s pushes (forward, left, back)
+//   TracksTheTeapot      the teapot motion, QP solver: up, the arms track
+//   EstimatesTheRootPose eqs. (10)-(13) against the sim's pelvis
+#include <gtest/gtest.h>
+
+#include <tinyxml2.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "components/recorder/recording.h"
+#include "tests/integration/harness.h"
+
+#ifndef SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS
+#error "SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS must be defined by the build"
+#endif
+
+namespace skinwbc {
+namespace {
+
+using runtime::LifecycleState;
+
+const std::string kDeploy = SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS;
+constexpr double kDt = 0.002;
+
+tinyxml2::XMLElement* component(tinyxml2::XMLElement* graph, const char* name) {
+  for (auto* c = graph->FirstChildElement("component"); c != nullptr; c = c->NextSiblingElement("component")) {
+    if (std::string(c->Attribute("name")) == name) return c;
+  }
+  ADD_FAILURE() << "no component " << name;
+  return nullptr;
+}
+
+void set_param(tinyxml2::XMLElement* c, const std::string& name, const std::string& value) {
+  for (auto* p = c->FirstChildElement("param"); p != nullptr; p = p->NextSiblingElement("param")) {
+    if (name == p->Attribute("name")) {
+      p->SetAttribute("value", value.c_str());
+      return;
+    }
+  }
+  auto* p = c->InsertNewChildElement("param");
+  p->SetAttribute("name", name.c_str());
+  p->SetAttribute("value", value.c_str());
+}
+
+std::string get_param(tinyxml2::XMLElement* c, const std::string& name) {
+  for (auto* p = c->FirstChildElement("param"); p != nullptr; p = p->NextSiblingElement("param")) {
+    if (name == p->Attribute("name")) return p->Attribute("value");
+  }
+  ADD_FAILURE() << "no parameter " << name;
+  return "";
+}
+
+struct RunSpec {
+  std::string graph = "humanoid_stand.xml";
+  double duration = 10.0;
+  std::string pushes;
+  bool with_dynamics = false;  // record DynamicsTerms too (16 kB a cycle)
+  bool with_joints = false;    // record joint_state and reference
+};
+
+// The shipped graph, made to run `spec` and record into `out`: the
+// optimizer and (with_dynamics) the ID model wait for the recorder.
+std::string graph_xml(const RunSpec& spec, const std::string& out) {
+  tinyxml2::XMLDocument doc;
+  EXPECT_EQ(doc.LoadFile((kDeploy + "/" + spec.graph).c_str()), tinyxml2::XML_SUCCESS);
+  auto* g = doc.FirstChildElement("graph");
+  auto* sim = component(g, "sim");
+  char dur[32];
+  std::snprintf(dur, sizeof dur, "%g", spec.duration);
+  set_param(sim, "duration", dur);
+  if (!spec.pushes.empty()) set_param(sim, "pushes", spec.pushes);
+  // The graph file moves to a temporary folder: its motion file is named
+  // from the deploy folder instead.
+  auto* traj = component(g, "trajectory");
+  set_param(traj, "motion_file", kDeploy + "/" + get_param(traj, "motion_file"));
+  set_param(component(g, "wbo"), "expect_forces_readers", "1");
+  set_param(sim, "expect_truth_readers", "1");
+  std::string topics = "humanoid_truth:HumanoidTruth,contact_forces:ContactForces,balance:BalanceCommand";
+  if (spec.with_dynamics) {
+    topics += ",dynamics:DynamicsTerms";
+    set_param(component(g, "humanoid_id"), "expect_readers", "3");
+  }
+  if (spec.with_joints) {
+    topics += ",joint_state:JointState,reference:ReferenceSample";
+    set_param(sim, "expect_readers", "3");
+  }
+  auto* rec = doc.NewElement("component");
+  rec->SetAttribute("name", "recorder");
+  rec->SetAttribute("executable", "skinwbc_record");
+  g->InsertFirstChild(rec);
+  set_param(rec, "out", out);
+  set_param(rec, "topics", topics);
+  tinyxml2::XMLPrinter pr;
+  doc.Print(&pr);
+  return pr.CStr();
+}
+
+template <typename T>
+std::map<std::uint64_t, T> by_cycle(const std::string& run, const std::string& topic) {
+  std::map<std::uint64_t, T> m;
+  for (auto& s : recording::read_all<T>(recording::topic_file(run, topic))) m.emplace(s.cycle(), s);
+  return m;
+}
+
+// Runs the graph to its end and returns the recording's folder.
+std::string run(const RunSpec& spec, int domain, test::TempDir& dir) {
+  const std::string out = dir.path() + "/run";
+  test::GraphFixture fx(dir.write("humanoid.xml", graph_xml(spec, out)), domain);
+  fx.runner().wait_active(std::chrono::seconds(60));
+  const auto wall = std::chrono::seconds(static_cast<int>(30 + spec.duration * 4));
+  EXPECT_TRUE(fx.wait_state("sim", LifecycleState::kFinished, std::chrono::duration_cast<std::chrono::milliseconds>(wall)));
+  const std::uint64_t last = static_cast<std::uint64_t>(std::llround(spec.duration / kDt)) - 1;
+  std::string why;
+  EXPECT_TRUE(fx.runner().wait_until(
+      [last](const launcher::StatusMap& st) {
+        auto it = st.find("recorder");
+        return it != st.end() && it->second.cycle() >= last;
+      },
+      std::chrono::seconds(20), &why))
+      << why;
+  for (const auto& e : fx.runner().stop()) {
+    if (e.name == "recorder") {
+      EXPECT_EQ(e.exit_code, 0) << e.describe();
+    }
+  }
+  return out;
+}
+
+// What every humanoid run must show: it stayed up on both feet.
+struct Upright {
+  double min_z = 1e9, max_z = -1e9, max_com_shift = 0.0;
+  std::uint64_t samples = 0, off_ground = 0;
+};
+Upright upright(const std::map<std::uint64_t, msg::HumanoidTruth>& truth) {
+  Upright u;
+  const auto& t0 = truth.begin()->second;
+  for (const auto& [c, t] : truth) {
+    ++u.samples;
+    u.min_z = std::min(u.min_z, t.base_position()[2]);
+    u.max_z = std::max(u.max_z, t.base_position()[2]);
+    u.max_com_shift = std::max(u.max_com_shift, std::hypot(t.com()[0] - t0.com()[0], t.com()[1] - t0.com()[1]));
+    if (t.sim_time() > 0.1 && t.contact_mask() != 3u) ++u.off_ground;
+  }
+  std::printf("pelvis height %.4f..%.4f m (start %.4f), COM moved up to %.4f m, %llu of %llu cycles not on both feet\n",
+              u.min_z, u.max_z, t0.base_position()[2], u.max_com_shift,
+              static_cast<unsigned long long>(u.off_ground), static_cast<unsigned long long>(u.samples));
+  return u;
+}
+
+// |f_opt,z − f_meas,z| per foot over the cycles after the blend.
+struct ForceAgreement {
+  double mean_abs = 0.0, rms = 0.0, max_abs = 0.0;
+  std::uint64_t samples = 0, fallbacks = 0;
+};
+ForceAgreement force_agreement(const std::map<std::uint64_t, msg::ContactForces>& cf, double after) {
+  ForceAgreement a;
+  for (const auto& [c, f] : cf) {
+    if (f.flags() != 0) ++a.fallbacks;
+    if (f.sim_time() < after) continue;
+    for (int foot = 0; foot < 2; ++foot) {
+      const double e = f.optimized()[static_cast<std::size_t>(6 * foot + 2)] - f.measured()[static_cast<std::size_t>(6 * foot + 2)];
+      a.mean_abs += std::abs(e);
+      a.rms += e * e;
+      a.max_abs = std::max(a.max_abs, std::abs(e));
+      ++a.samples;
+    }
+  }
+  if (a.samples > 0) {
+    a.mean_abs /= static_cast<double>(a.samples);
+    a.rms = std::sqrt(a.rms / static_cast<double>(a.samples));
+  }
+  std::printf("vertical contact force, optimised - measured, per foot after %.1f s: mean |e| %.2f N, rms %.2f N, "
+              "max %.1f N (%llu samples); %llu fallback cycles\n",
+              after, a.mean_abs, a.rms, a.max_abs, static_cast<unsigned long long>(a.samples),
+              static_cast<unsigned long long>(a.fallbacks));
+  return a;
+}
+
+TEST(Humanoid, Stands60s) {
+  test::TempDir dir;
+  RunSpec spec;
+  spec.duration = 60.0;
+  const std::string r = run(spec, 50, dir);
+  const auto truth = by_cycle<msg::HumanoidTruth>(r, "humanoid_truth");
+  const auto cf = by_cycle<msg::ContactForces>(r, "contact_forces");
+  ASSERT_EQ(truth.size(), 30001u);  // every writer waits for the recorder
+  ASSERT_GT(cf.size(), 29900u);  // the optimizer waits for the recorder
+  const Upright u = upright(truth);
+  // Measured: 0.897-0.914 m over 60 s from 0.911 m; COM within 1 cm.
+  EXPECT_GT(u.min_z, 0.86);
+  EXPECT_LT(u.max_z, 0.95);
+  EXPECT_LT(u.max_com_shift, 0.03);
+  EXPECT_EQ(u.off_ground, 0u);
+  // After the blend (2 s) the optimizer's forces are the ones the feet feel
+  // (Yamane Fig. 5). The weight on a foot is ~784 N.
+  const ForceAgreement a = force_agreement(cf, 2.5);
+  EXPECT_EQ(a.fallbacks, 0u);
+  EXPECT_LT(a.mean_abs, 10.0);
+  EXPECT_LT(a.max_abs, 120.0);
+}
+
+TEST(Humanoid, SurvivesPushes) {
+  test::TempDir dir;
+  RunSpec spec;
+  spec.duration = 9.0;
+  // 100 N for 0.2 s on the upper torso: forward, to the robot's left, back.
+  spec.pushes = "3 utorso 100 0 0 0.2; 5 utorso 0 100 0 0.2; 7 utorso -100 0 0 0.2";
+  const std::string r = run(spec, 51, dir);
+  const auto truth = by_cycle<msg::HumanoidTruth>(r, "humanoid_truth");
+  ASSERT_EQ(truth.size(), 4501u);
+  const Upright u = upright(truth);
+  EXPECT_GT(u.min_z, 0.8);
+  EXPECT_EQ(u.off_ground, 0u);
+  // The pushes were applied (the sim reports them) and moved the robot:
+  // the COM's velocity after each is in the push's direction.
+  double impulse_x = 0.0, impulse_y = 0.0, vmax_x = 0.0, vmax_y = 0.0, vmin_x = 0.0;
+  for (const auto& [c, t] : truth) {
+    impulse_x += std::abs(t.push_force()[0]) * kDt;
+    impulse_y += std::abs(t.push_force()[1]) * kDt;
+    if (t.sim_time() > 3.0 && t.sim_time() < 4.0) vmax_x = std::max(vmax_x, t.com_velocity()[0]);
+    if (t.sim_time() > 5.0 && t.sim_time() < 6.0) vmax_y = std::max(vmax_y, t.com_velocity()[1]);
+    if (t.sim_time() > 7.0 && t.sim_time() < 8.0) vmin_x = std::min(vmin_x, t.com_velocity()[0]);
+  }
+  std::printf("impulses applied: x %.1f N s, y %.1f N s; COM velocity peaks %.3f, %.3f, %.3f m/s\n", impulse_x,
+              impulse_y, vmax_x, vmax_y, vmin_x);
+  EXPECT_NEAR(impulse_x, 40.0, 1.0);
+  EXPECT_NEAR(impulse_y, 20.0, 0.5);
+  EXPECT_GT(vmax_x, 0.03);  // 20 N s on 160 kg: 0.125 m/s if nothing resisted
+  EXPECT_GT(vmax_y, 0.03);
+  EXPECT_LT(vmin_x, -0.03);
+  // And it came back: the COM ends within 2 cm of where it started.
+  const auto& t0 = truth.begin()->second;
+  const auto& t1 = truth.rbegin()->second;
+  EXPECT_LT(std::hypot(t1.com()[0] - t0.com()[0], t1.com()[1] - t0.com()[1]), 0.02);
+}
+
+TEST(Humanoid, TracksTheTeapot) {
+  test::TempDir dir;
+  RunSpec spec;
+  spec.graph = "humanoid_teapot.xml";
+  spec.duration = 14.0;
+  spec.with_joints = true;
+  const std::string r = run(spec, 52, dir);
+  const auto truth = by_cycle<msg::HumanoidTruth>(r, "humanoid_truth");
+  const auto js = by_cycle<msg::JointState>(r, "joint_state");
+  const auto ref = by_cycle<msg::ReferenceSample>(r, "reference");
+  const auto cf = by_cycle<msg::ContactForces>(r, "contact_forces");
+  const Upright u = upright(truth);
+  EXPECT_GT(u.min_z, 0.78);
+  // In the pour a foot unloads for a moment (measured: 2 cycles, 4 ms,
+  // under 1 N); it never leaves the ground for longer.
+  EXPECT_LE(u.off_ground, 10u);
+  force_agreement(cf, 2.5);
+  // Tracking of the joints that move most (the right arm's spout, the
+  // torso's lean), rms over the run, and that they moved at all.
+  const std::map<std::string, int> joints = {{"back_bkx", 2}, {"r_arm_shx", 11}, {"r_arm_elx", 13}, {"l_arm_elx", 6}};
+  for (const auto& [name, j] : joints) {
+    double sq = 0.0, lo = 1e9, hi = -1e9;
+    std::size_t n = 0;
+    for (const auto& [c, s] : js) {
+      auto it = ref.find(c);
+      if (it == ref.end()) continue;
+      const double e = s.position()[static_cast<std::size_t>(j)] - it->second.position()[static_cast<std::size_t>(j)];
+      sq += e * e;
+      lo = std::min(lo, it->second.position()[static_cast<std::size_t>(j)]);
+      hi = std::max(hi, it->second.position()[static_cast<std::size_t>(j)]);
+      ++n;
+    }
+    const double rms = std::sqrt(sq / static_cast<double>(std::max<std::size_t>(n, 1)));
+    std::printf("%-10s reference range %.3f rad, rms error %.4f rad (%zu cycles)\n", name.c_str(), hi - lo, rms, n);
+    EXPECT_GT(n, 6000u);
+    EXPECT_GT(hi - lo, 0.15) << name;
+    EXPECT_LT(rms, name == "l_arm_elx" ? 0.4 : 0.06) << name;
+  }
+}
+
+TEST(Humanoid, EstimatesTheRootPose) {
+  test::TempDir dir;
+  RunSpec spec;
+  spec.duration = 4.0;
+  spec.with_dynamics = true;
+  spec.pushes = "3.2 utorso 100 0 0 0.2";  // after the estimates of h and the COM offset (2.5-2.8 s)
+  const std::string r = run(spec, 53, dir);
+  const auto truth = by_cycle<msg::HumanoidTruth>(r, "humanoid_truth");
+  const auto dyn = by_cycle<msg::DynamicsTerms>(r, "dynamics");
+  ASSERT_EQ(dyn.size(), 2001u);
+  ASSERT_EQ(truth.size(), 2001u);
+  // Eqs. (10)-(13) from the encoders against the sim's pelvis. The
+  // estimate's world is the stance's (feet flat on z = 0 under the pelvis
+  // at the start), the sim's is the URDF's: they differ by the constant
+  // offset of the first cycle, which is taken out (position and
+  // orientation alike).
+  const auto& d0 = dyn.begin()->second;
+  const auto& t0 = truth.at(dyn.begin()->first);
+  // Two windows: standing still after the blend, before the push (2-3 s),
+  // and the whole run. In the blend from the posture controller and in the
+  // push the feet rock on their soles for a moment: then neither the
+  // contact points' fit (eqs. 10-13) nor J_c u = 0 holds exactly.
+  struct Err {
+    double pos = 0.0, ang = 0.0, vel = 0.0, t_vel = 0.0;
+  } still, all;
+  for (const auto& [c, d] : dyn) {
+    auto it = truth.find(c);
+    if (it == truth.end()) continue;
+    const auto& t = it->second;
+    double dp = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double e = (d.base_position()[static_cast<std::size_t>(k)] - d0.base_position()[static_cast<std::size_t>(k)]) -
+                       (t.base_position()[static_cast<std::size_t>(k)] - t0.base_position()[static_cast<std::size_t>(k)]);
+      dp += e * e;
+    }
+    // The orientations' changes since the first cycle, compared: the angle
+    // of (q_est0⁻¹ q_est)⁻¹ (q_true0⁻¹ q_true).
+    auto quat = [](const auto& a) { return Eigen::Quaterniond(a[0], a[1], a[2], a[3]); };
+    const Eigen::Quaterniond de = quat(d0.base_orientation()).conjugate() * quat(d.base_orientation());
+    const Eigen::Quaterniond dt = quat(t0.base_orientation()).conjugate() * quat(t.base_orientation());
+    const double dot = std::abs(de.dot(dt));
+    double dv = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double e = d.velocity()[static_cast<std::size_t>(3 + k)] - t.base_linear_velocity()[static_cast<std::size_t>(k)];
+      dv += e * e;
+    }
+    for (Err* e : {&all, t.sim_time() >= 2.0 && t.sim_time() < 3.0 ? &still : &all}) {
+      e->pos = std::max(e->pos, std::sqrt(dp));
+      e->ang = std::max(e->ang, 2.0 * std::acos(std::min(1.0, std::abs(dot))));
+      if (std::sqrt(dv) > e->vel) e->t_vel = t.sim_time();
+      e->vel = std::max(e->vel, std::sqrt(dv));
+    }
+  }
+  std::printf("root pose estimate vs the sim, max errors: standing (2-3 s) position %.4f m, orientation "
+              "%.4f rad, velocity %.3f m/s (at %.3f s); whole run (blend, a 20 N s push at 3.2 s): %.4f m, %.4f rad, "
+              "%.3f m/s (at %.3f s)\n",
+              still.pos, still.ang, still.vel, still.t_vel, all.pos, all.ang, all.vel, all.t_vel);
+  // The sim's feet creep: its friction has no stiction (sim/humanoid/
+  // humanoid_model.h), and the whole robot yaws by up to 0.02 rad on the
+  // floor while it settles (0.05 rad in the teapot). The estimate assumes
+  // feet that stay put, as the paper's does, and cannot see that.
+  EXPECT_LT(still.pos, 0.008);
+  EXPECT_LT(still.ang, 0.03);
+  EXPECT_LT(still.vel, 0.05);
+  EXPECT_LT(all.pos, 0.02);
+  EXPECT_LT(all.ang, 0.06);
+}
+
+}  // namespace
+}  // namespace skinwbc
