@@ -12,9 +12,15 @@ target_compile_options(skinwbc_experiment_runs PRIVATE ${SKINWBC_WARNINGS})
 target_link_libraries(skinwbc_experiment_runs PUBLIC skinwbc_experiment_analysis skinwbc_launcher
   skinwbc_gp tinyxml2::tinyxml2)
 
+add_library(skinwbc_experiment_yamane STATIC yamane.cc)
+target_include_directories(skinwbc_experiment_yamane PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_options(skinwbc_experiment_yamane PRIVATE ${SKINWBC_WARNINGS})
+target_link_libraries(skinwbc_experiment_yamane PUBLIC skinwbc_experiment_runs skinwbc_recording tinyxml2::tinyxml2)
+
 add_executable(skinwbc_experiment experiment_main.cc)
 target_include_directories(skinwbc_experiment PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_options(skinwbc_experiment PRIVATE ${SKINWBC_WARNINGS})
 target_compile_definitions(skinwbc_experiment PRIVATE
   SKINWBC_SOURCE_DEPLOY_DIR="${SKINWBC_SOURCE_DEPLOY_DIR}")
-target_link_libraries(skinwbc_experiment PRIVATE skinwbc_experiment_runs skinwbc_id CLI11::CLI11)
+target_link_libraries(skinwbc_experiment PRIVATE skinwbc_experiment_runs skinwbc_experiment_yamane skinwbc_id
+  CLI11::CLI11)

@@ -45,6 +45,7 @@
 #include "components/experiment/analysis.h"
 #include "components/experiment/calandra_runs.h"
 #include "components/experiment/svg_plot.h"
+#include "components/experiment/yamane.h"
 #include "components/gp/gp_model_file.h"
 #include "components/gp/gp_regression.h"
 #include "components/id/id_dataset.h"
@@ -356,7 +357,9 @@ int main(int argc, char** argv) {
       "skinwbc_experiment: the papers' experiments on the simulated robots, end to end.\n"
       "  calandra   Calandra et al. Tables I-III: train the ID and contact models, then compare\n"
       "             PD, PD+ID and PD+ID+CM without obstacle, with the 1 L bottle and with a\n"
-      "             novel obstacle; prints the tables and writes SVG figures."};
+      "             novel obstacle; prints the tables and writes SVG figures.\n"
+      "  yamane-push    Yamane et al. V-B: the largest push the standing Atlas survives per direction\n"
+      "  yamane-teapot  Yamane et al. V-C: the teapot motion while balancing"};
   app.require_subcommand(1);
   Options o;
   o.graph = std::string(SKINWBC_SOURCE_DEPLOY_DIR) + "/arm_calandra.xml";
@@ -386,8 +389,31 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 20))
       ->capture_default_str();
   cal->add_option("--tables", o.tables, "which tables to run, e.g. 1,2,3 or 2")->capture_default_str();
+  experiment::YamaneOptions yo;
+  yo.deploy_dir = SKINWBC_SOURCE_DEPLOY_DIR;
+  auto* push = app.add_subcommand(
+      "yamane-push", "Yamane et al. V-B: pushes on the standing Atlas, the largest impulse survived per "
+                     "direction, Figs. 4-5");
+  auto* teapot = app.add_subcommand(
+      "yamane-teapot", "Yamane et al. V-C: the teapot motion while balancing, Figs. 7-10 and tracking errors");
+  for (auto* c : {push, teapot}) {
+    c->add_option("--out", yo.out, "output folder (results, figures, recordings, graphs, logs)")
+        ->capture_default_str();
+    c->add_option("--deploy", yo.deploy_dir, "folder of humanoid_stand.xml and humanoid_teapot.xml")
+        ->check(CLI::ExistingDirectory)
+        ->capture_default_str();
+    c->add_option("--domain", yo.domain, "DDS domain id of the runs")->check(CLI::Range(0, 232))->capture_default_str();
+  }
+  push->add_option("--impulses", yo.impulses, "impulses to try per direction, N s, ascending")->capture_default_str();
+  push->add_option("--push-duration", yo.push_duration, "s")->check(CLI::Range(0.01, 2.0))->capture_default_str();
+  push->add_option("--body", yo.body, "link pushed")->capture_default_str();
+  push->add_option("--solver", yo.solver, "the optimizer's: analytic or qp")
+      ->check(CLI::IsMember({"analytic", "qp"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
+    if (push->parsed()) return experiment::run_yamane_push(yo);
+    if (teapot->parsed()) return experiment::run_yamane_teapot(yo);
     return run(o);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skinwbc_experiment: %s\n", e.what());

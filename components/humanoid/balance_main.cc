@@ -99,6 +99,13 @@ int main(int argc, char** argv) {
       if (!dyn.pending()) continue;
       const msg::DynamicsTerms& d = dyn.get();
       dyn.clear();
+      if (ctl && d.cycle() == cmd.cycle()) {
+        // A re-sent cycle: the same answer again; the pendulum's state
+        // (its base velocity) advances once per cycle.
+        cmd.stamp_ns(monotonic_ns());
+        out->write(cmd);
+        continue;
+      }
       const auto t0 = monotonic_ns();
       for (int k = 0; k < 3; ++k) {
         bi.com[k] = d.com()[static_cast<std::size_t>(k)];

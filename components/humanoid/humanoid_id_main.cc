@@ -153,7 +153,7 @@ int main(int argc, char** argv) {
     Eigen::Vector3d com_ref_fixed = Eigen::Vector3d::Zero();
     humanoid::Vector6 sensor, wrench[2];
     Eigen::Vector3d cpoint[2];
-    bool first = true, estimated = false;
+    bool first = true, estimated = false, published = false;
     Eigen::VectorXd h_sum = Eigen::VectorXd::Zero(nu);
     Eigen::Vector2d cop_sum = Eigen::Vector2d::Zero();
     int h_count = 0, cop_count = 0;
@@ -185,6 +185,14 @@ int main(int argc, char** argv) {
         if (ref == nullptr) continue;
       }
       state.clear();
+      if (published && st.cycle() == d.cycle()) {
+        // The sim re-sent a state nobody answered in time: answer it again,
+        // unchanged, so the estimates' averages and the first-cycle set-up
+        // see each cycle once (and lock-step runs stay bit-identical).
+        d.stamp_ns(monotonic_ns());
+        out->write(d);
+        continue;
+      }
       const auto t0 = monotonic_ns();
       const auto n = static_cast<std::size_t>(nj);
       if (st.n_joints() != n || !control::all_finite(st.position().data(), n) ||
@@ -361,6 +369,7 @@ int main(int argc, char** argv) {
       d.source_stamp_ns(st.stamp_ns());
       d.stamp_ns(monotonic_ns());
       out->write(d);
+      published = true;
       const auto t1 = monotonic_ns();
       node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
     }

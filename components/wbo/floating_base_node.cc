@@ -207,6 +207,13 @@ void run_floating_base(runtime::Node& node) {
     if (bal == nullptr || r == nullptr) continue;
     if (!lockstep && (bal->cycle() != d.cycle() || r->cycle() != d.cycle())) node.count_late();
     dyn.clear();
+    if (!first && d.cycle() == cmd.cycle()) {
+      // A re-sent cycle: the same command again (the integral of eq. (17)
+      // and the QP's warm start advance once per cycle).
+      cmd.stamp_ns(monotonic_ns());
+      cmd_out->write(cmd);
+      continue;
+    }
     const auto t0 = monotonic_ns();
     if (d.nu() != static_cast<std::uint32_t>(nu) || d.n_contacts() != 2 || r->n_joints() != n ||
         !control::all_finite(d.joint_position().data(), n) ||
