@@ -23,7 +23,11 @@ HumanoidHardware::HumanoidHardware(const HumanoidParams& params,
   for (std::size_t i = 0; i < config.pushes.size(); ++i) {
     const auto& p = config.pushes[i];
     const std::string which = "push " + std::to_string(i) + ": ";
-    model_.robot().require_link(p.body, which + "body");
+    try {
+      model_.robot().require_link(p.body, which + "body");
+    } catch (const UrdfError& e) {
+      throw std::invalid_argument("humanoid hardware: " + which + "no link '" + p.body + "' to push (" + e.what() + ")");
+    }
     require(std::isfinite(p.start) && p.start >= 0.0, which + "start must be >= 0 s");
     require(std::isfinite(p.duration) && p.duration > 0.0, which + "duration must be > 0 s");
     require(finite(p.force) && finite(p.point), which + "force and point must be finite");

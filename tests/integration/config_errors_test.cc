@@ -5,6 +5,10 @@
 
 #include "tests/integration/harness.h"
 
+#ifndef SKINWBC_DEPLOY_FOR_TESTS
+#error "SKINWBC_DEPLOY_FOR_TESTS must be defined by the build"
+#endif
+
 using namespace skinwbc;
 
 namespace {
@@ -81,7 +85,48 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"skinwbc_ft_reader",
              "<component name=\"c\" executable=\"skinwbc_ft_reader\">\n"
              "  <param name=\"cutoff\" value=\"600\"/>\n</component>",
-             "cutoff", 2}));
+             "cutoff", 2},
+        // The humanoid's components.
+        Case{"skinwbc_sim",
+             "<component name=\"c\" executable=\"skinwbc_sim\">\n"
+             "  <param name=\"robot\" value=\"atlas\"/>\n"
+             "  <param name=\"urdf\" value=\"/nonexistent/atlas.urdf\"/>\n</component>",
+             "parameter 'urdf': expected a loadable humanoid URDF (/nonexistent/atlas.urdf", 4},
+        Case{"skinwbc_sim",
+             "<component name=\"c\" executable=\"skinwbc_sim\">\n"
+             "  <param name=\"robot\" value=\"atlas\"/>\n"
+             "  <param name=\"pushes\" value=\"3 utorso 100 0\"/>\n</component>",
+             "parameter 'pushes': expected items 'start body fx fy fz duration [px py pz]'", 4},
+        Case{"skinwbc_sim",
+             "<component name=\"c\" executable=\"skinwbc_sim\">\n"
+             "  <param name=\"robot\" value=\"atlas\"/>\n"
+             "  <param name=\"pushes\" value=\"3 no_such_link 100 0 0 0.2\"/>\n</component>",
+             "no_such_link", 4},
+        Case{"skinwbc_humanoid_id",
+             "<component name=\"c\" executable=\"skinwbc_humanoid_id\">\n"
+             "  <param name=\"urdf\" value=\"/nonexistent/atlas.urdf\"/>\n</component>",
+             "parameter 'urdf'", 3},
+        Case{"skinwbc_balance",
+             "<component name=\"c\" executable=\"skinwbc_balance\">\n"
+             "  <param name=\"poles\" value=\"-70 -69.5 -69.3 -69.8 -5 -4.8 -4.7\"/>\n</component>",
+             "parameter 'poles': expected 8 numbers", 3},
+        Case{"skinwbc_wbo",
+             "<component name=\"c\" executable=\"skinwbc_wbo\">\n"
+             "  <param name=\"mode\" value=\"floating_base\"/>\n</component>",
+             "missing required parameter 'tau_max'", 2},
+        Case{"skinwbc_trajectory_source",
+             "<component name=\"c\" executable=\"skinwbc_trajectory_source\">\n"
+             "  <param name=\"source\" value=\"motion\"/>\n"
+             "  <param name=\"motion_file\" value=\"" SKINWBC_DEPLOY_FOR_TESTS "/motions/teapot.motion\"/>\n"
+             "  <param name=\"joint_names\" value=\"back_bkz,back_bky\"/>\n</component>",
+             "motion lists 23 joints, the robot has only 2 (back_bkz back_bky)", 4},
+        // The robot's list with back_bkx misnamed: the motion's back_bkx has no joint.
+        Case{"skinwbc_trajectory_source",
+             "<component name=\"c\" executable=\"skinwbc_trajectory_source\">\n"
+             "  <param name=\"source\" value=\"motion\"/>\n"
+             "  <param name=\"motion_file\" value=\"" SKINWBC_DEPLOY_FOR_TESTS "/motions/teapot.motion\"/>\n"
+             "  <param name=\"joint_names\" value=\"back_bkz,back_bky,back_roll,l_arm_shz,l_arm_shx,l_arm_ely,l_arm_elx,l_arm_wry,l_arm_wrx,neck_ry,r_arm_shz,r_arm_shx,r_arm_ely,r_arm_elx,r_arm_wry,r_arm_wrx,l_leg_hpz,l_leg_hpx,l_leg_hpy,l_leg_kny,l_leg_aky,l_leg_akx,r_leg_hpz,r_leg_hpx,r_leg_hpy,r_leg_kny,r_leg_aky,r_leg_akx\"/>\n</component>",
+             "'back_bkx'", 4}));
 
 TEST(ConfigErrors, MissingGraphFile) {
   std::string out;

@@ -10,6 +10,8 @@
 //   SurvivesPushes       three 20 N s pushes (forward, left, back)
 //   TracksTheTeapot      the teapot motion, QP solver: up, the arms track
 //   EstimatesTheRootPose eqs. (10)-(13) against the sim's pelvis
+//   PushFromTheTopic     a push sent on `push` is applied in full; one on
+//                        a link the robot lacks is refused and counted
 #include <gtest/gtest.h>
 
 #include <tinyxml2.h>
@@ -24,6 +26,7 @@
 #include <Eigen/Geometry>
 
 #include "components/recorder/recording.h"
+#include "components/runtime/dds.h"
 #include "tests/integration/harness.h"
 
 #ifndef SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS
@@ -356,6 +359,63 @@ TEST(Humanoid, EstimatesTheRootPose) {
   EXPECT_LT(still.vel, 0.05);
   EXPECT_LT(all.pos, 0.02);
   EXPECT_LT(all.ang, 0.06);
+}
+
+TEST(Humanoid, PushFromTheTopic) {
+  test::TempDir dir;
+  RunSpec spec;
+  spec.duration = 6.0;
+  const std::string out = dir.path() + "/run";
+  std::uint64_t sim_rejected = 0;
+  {
+    test::GraphFixture fx(dir.write("humanoid.xml", graph_xml(spec, out)), 54);
+    runtime::Writer<msg::PushCommand> push(fx.participant(), "push", runtime::qos::kControl);
+    fx.runner().wait_active(std::chrono::seconds(60));
+    ASSERT_TRUE(push.wait_matched(1, std::chrono::seconds(10)));
+    // Once the robot stands on the optimizer (after 3.2 s of sim time): a
+    // push on a link the robot lacks, then 60 N forward for 0.25 s (15 N s).
+    std::string why;
+    ASSERT_TRUE(fx.runner().wait_until(
+        [](const launcher::StatusMap& st) {
+          auto it = st.find("sim");
+          return it != st.end() && it->second.cycle() >= 1600;
+        },
+        std::chrono::seconds(60), &why))
+        << why;
+    msg::PushCommand bad{};
+    const std::string bad_body = "no_such_link", body = "utorso";
+    std::copy(bad_body.begin(), bad_body.end(), bad.body().begin());
+    bad.force({60.0, 0.0, 0.0});
+    bad.duration(0.25);
+    ASSERT_TRUE(push.write(bad));
+    msg::PushCommand good = bad;
+    good.body().fill(0);
+    std::copy(body.begin(), body.end(), good.body().begin());
+    ASSERT_TRUE(push.write(good));
+    ASSERT_TRUE(fx.wait_state("sim", LifecycleState::kFinished, std::chrono::seconds(60)));
+    ASSERT_TRUE(fx.runner().wait_until(
+        [](const launcher::StatusMap& st) {
+          auto it = st.find("recorder");
+          return it != st.end() && it->second.cycle() >= 2999;
+        },
+        std::chrono::seconds(20), &why))
+        << why;
+    sim_rejected = fx.runner().status("sim")->rejected_inputs();
+    fx.runner().stop();
+  }
+  const auto truth = by_cycle<msg::HumanoidTruth>(out, "humanoid_truth");
+  double impulse = 0.0, first = -1.0;
+  for (const auto& [c, t] : truth) {
+    impulse += t.push_force()[0] * kDt;
+    if (first < 0.0 && t.push_force()[0] != 0.0) first = t.sim_time();
+  }
+  std::printf("push from the topic: %.2f N s applied from t = %.3f s; sim rejected %llu input(s)\n", impulse, first,
+              static_cast<unsigned long long>(sim_rejected));
+  EXPECT_NEAR(impulse, 15.0, 0.13);  // 60 N x 0.25 s, to a 2 ms step
+  EXPECT_GE(first, 3.2);
+  EXPECT_GE(sim_rejected, 1u);  // the push on no_such_link
+  const Upright u = upright(truth);
+  EXPECT_EQ(u.off_ground, 0u);
 }
 
 }  // namespace

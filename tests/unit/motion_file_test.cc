@@ -440,13 +440,16 @@ TEST(TeapotMotion, StaysInsideTheUrdfLimitsAndIsSmooth) {
     }
     prev = s;
   }
-  // Minimum-jerk moves of <= 1.6 rad over 2 s: peak q̇ ≈ 1.875 Δ/T ≈ 1.5 rad/s,
-  // peak q̈ ≈ 5.77 Δ/T² ≈ 2.3 rad/s².
-  std::printf("teapot: max |qd| = %.3f rad/s, max |qdd| = %.3f rad/s^2\n", max_qd, max_qdd);
-  EXPECT_LT(max_qd, 2.0);
-  EXPECT_LT(max_qdd, 4.0);
+  // Minimum-jerk moves of <= 2.7 rad (the left elbow into the handle pose)
+  // over 2 s: peak q̇ = 1.875 Δ/T = 2.53 rad/s, peak q̈ = 5.77 Δ/T² = 3.9
+  // rad/s², peak jerk 60 Δ/T³ = 20 rad/s³, i.e. q̈ moves 0.04 rad/s² in a
+  // 2 ms sample (the spline through the 100 Hz samples adds a little).
+  std::printf("teapot: max |qd| = %.3f rad/s, max |qdd| = %.3f rad/s^2, max qdd step %.4f\n", max_qd, max_qdd,
+              max_step);
+  EXPECT_LT(max_qd, 2.7);
+  EXPECT_LT(max_qdd, 4.5);
   EXPECT_GT(max_qdd, 0.5);    // it does move
-  EXPECT_LT(max_step, 0.05);  // no jumps in q̈ between 2 ms samples
+  EXPECT_LT(max_step, 0.07);  // no jumps in q̈ between 2 ms samples
   // At rest at both ends (so the hold before / after is C2 as well).
   for (double t : {1e-6, 12.0 - 1e-6}) {
     const Sample s = at(tr, t);
