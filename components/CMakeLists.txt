@@ -21,7 +21,8 @@ target_link_libraries(skinwbc_runtime PUBLIC skinwbc_msgs fastrtps fastcdr tinyx
 # -- launcher -----------------------------------------------------------------
 add_library(skinwbc_launcher STATIC
   launcher/process_group.cc
-  launcher/graph_runner.cc)
+  launcher/graph_runner.cc
+  launcher/graph_edit.cc)
 skinwbc_target_defaults(skinwbc_launcher)
 target_link_libraries(skinwbc_launcher PUBLIC skinwbc_runtime)
 

@@ -1,6 +1,11 @@
 include(GoogleTest)
 
 add_library(skinwbc_test_support STATIC support/alloc_counter.cc)
+# Interposes malloc: its own library, linked only by the tests that ask
+# (an archive member defining malloc would otherwise be pulled into every
+# test binary by the first reference to malloc).
+add_library(skinwbc_malloc_counter STATIC support/malloc_counter.cc)
+target_include_directories(skinwbc_malloc_counter PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(skinwbc_test_support PUBLIC ${PROJECT_SOURCE_DIR})
 
 # One test executable per component or algorithm, Pinocchio-style.

@@ -17,6 +17,7 @@
 
 #include "components/gp/gp_model_file.h"
 #include "components/gp/gp_regression.h"
+#include "components/launcher/graph_edit.h"
 #include "components/launcher/graph_runner.h"
 #include "components/runtime/inbox.h"
 
@@ -40,26 +41,9 @@ std::string absolute(const std::string& path) {
 namespace {
 
 tinyxml2::XMLElement* component(tinyxml2::XMLElement* graph, const std::string& name) {
-  for (auto* c = graph->FirstChildElement("component"); c != nullptr;
-       c = c->NextSiblingElement("component")) {
-    const char* n = c->Attribute("name");
-    if (n != nullptr && name == n) return c;
-  }
-  return nullptr;
+  return launcher::find_component(graph, name);
 }
-
-void set_param(tinyxml2::XMLElement* comp, const std::string& name, const std::string& value) {
-  for (auto* p = comp->FirstChildElement("param"); p != nullptr; p = p->NextSiblingElement("param")) {
-    const char* n = p->Attribute("name");
-    if (n != nullptr && name == n) {
-      p->SetAttribute("value", value.c_str());
-      return;
-    }
-  }
-  auto* p = comp->InsertNewChildElement("param");
-  p->SetAttribute("name", name.c_str());
-  p->SetAttribute("value", value.c_str());
-}
+using launcher::set_param;
 
 std::string join_ints(int n, int offset) {
   std::string s;

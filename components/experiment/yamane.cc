@@ -15,6 +15,7 @@
 
 #include "components/experiment/calandra_runs.h"  // make_dir, absolute
 #include "components/experiment/svg_plot.h"
+#include "components/launcher/graph_edit.h"
 #include "components/launcher/graph_runner.h"
 #include "components/launcher/process_group.h"
 #include "components/recorder/recording.h"
@@ -25,29 +26,17 @@ namespace {
 constexpr double kDt = 0.002;  // the humanoid graphs' control period
 
 tinyxml2::XMLElement* find_component(tinyxml2::XMLElement* graph, const std::string& name) {
-  for (auto* c = graph->FirstChildElement("component"); c != nullptr; c = c->NextSiblingElement("component")) {
-    if (name == c->Attribute("name")) return c;
-  }
+  if (auto* c = launcher::find_component(graph, name)) return c;
   throw std::runtime_error("the humanoid graph has no component '" + name + "'");
 }
 
 std::string param_of(tinyxml2::XMLElement* c, const std::string& name) {
-  for (auto* p = c->FirstChildElement("param"); p != nullptr; p = p->NextSiblingElement("param")) {
-    if (name == p->Attribute("name")) return p->Attribute("value");
-  }
-  return "";
+  const char* v = launcher::find_param(c, name);
+  return v != nullptr ? v : "";
 }
 
 void put(tinyxml2::XMLElement* c, const std::string& name, const std::string& value) {
-  for (auto* p = c->FirstChildElement("param"); p != nullptr; p = p->NextSiblingElement("param")) {
-    if (name == p->Attribute("name")) {
-      p->SetAttribute("value", value.c_str());
-      return;
-    }
-  }
-  auto* p = c->InsertNewChildElement("param");
-  p->SetAttribute("name", name.c_str());
-  p->SetAttribute("value", value.c_str());
+  launcher::set_param(c, name, value);
 }
 
 struct Run {

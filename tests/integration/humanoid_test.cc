@@ -25,6 +25,7 @@
 
 #include <Eigen/Geometry>
 
+#include "components/launcher/graph_edit.h"
 #include "components/recorder/recording.h"
 #include "components/runtime/dds.h"
 #include "tests/integration/harness.h"
@@ -42,32 +43,18 @@ const std::string kDeploy = SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS;
 constexpr double kDt = 0.002;
 
 tinyxml2::XMLElement* component(tinyxml2::XMLElement* graph, const char* name) {
-  for (auto* c = graph->FirstChildElement("component"); c != nullptr; c = c->NextSiblingElement("component")) {
-    if (std::string(c->Attribute("name")) == name) return c;
-  }
-  ADD_FAILURE() << "no component " << name;
-  return nullptr;
-}
-
-void set_param(tinyxml2::XMLElement* c, const std::string& name, const std::string& value) {
-  for (auto* p = c->FirstChildElement("param"); p != nullptr; p = p->NextSiblingElement("param")) {
-    if (name == p->Attribute("name")) {
-      p->SetAttribute("value", value.c_str());
-      return;
-    }
-  }
-  auto* p = c->InsertNewChildElement("param");
-  p->SetAttribute("name", name.c_str());
-  p->SetAttribute("value", value.c_str());
+  auto* c = launcher::find_component(graph, name);
+  if (c == nullptr) ADD_FAILURE() << "no component " << name;
+  return c;
 }
 
 std::string get_param(tinyxml2::XMLElement* c, const std::string& name) {
-  for (auto* p = c->FirstChildElement("param"); p != nullptr; p = p->NextSiblingElement("param")) {
-    if (name == p->Attribute("name")) return p->Attribute("value");
-  }
-  ADD_FAILURE() << "no parameter " << name;
-  return "";
+  const char* v = launcher::find_param(c, name);
+  if (v == nullptr) ADD_FAILURE() << "no parameter " << name;
+  return v != nullptr ? v : "";
 }
+
+using launcher::set_param;
 
 struct RunSpec {
   std::string graph = "humanoid_stand.xml";

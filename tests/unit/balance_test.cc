@@ -23,17 +23,8 @@
 #include "components/balance/lqr.h"
 #include "components/balance/pole_placement.h"
 #include "tests/support/alloc_counter.h"
+#include "tests/support/malloc_counter.h"
 
-// Eigen allocates with malloc, not operator new: count malloc too (glibc's
-// __libc_malloc is the real allocator; this interposes the public symbol).
-extern "C" void* __libc_malloc(std::size_t n);
-namespace {
-thread_local std::size_t t_mallocs = 0;
-}
-extern "C" void* malloc(std::size_t n) {
-  ++t_mallocs;
-  return __libc_malloc(n);
-}
 
 namespace skinwbc::balance {
 namespace {
@@ -527,18 +518,18 @@ TEST(BalanceController, UpdateDoesNotAllocate) {
   in.com_velocity = Eigen::Vector3d(0.1, 0, 0);
   BalanceOutput out;
   ctrl.update(in, out);  // first call outside the guard
-  const std::size_t mallocs_before = t_mallocs;
+  const std::size_t mallocs_before = skinwbc::test::thread_mallocs();
   const test::AllocationGuard guard;
   for (int k = 0; k < 1000; ++k) {
     in.cop = out.cop_desired;
     ctrl.update(in, out);
   }
   EXPECT_EQ(guard.count(), 0u);
-  EXPECT_EQ(t_mallocs - mallocs_before, 0u);
+  EXPECT_EQ(skinwbc::test::thread_mallocs() - mallocs_before, 0u);
   // The malloc counter itself works: a dynamic Eigen matrix is counted.
-  const std::size_t probe = t_mallocs;
+  const std::size_t probe = skinwbc::test::thread_mallocs();
   const Eigen::MatrixXd dyn = Eigen::MatrixXd::Constant(9, 9, 1.0);
-  EXPECT_GT(t_mallocs, probe);
+  EXPECT_GT(skinwbc::test::thread_mallocs(), probe);
   EXPECT_EQ(dyn(8, 8), 1.0);
 }
 

@@ -1,5 +1,5 @@
 # Root pose estimation from the contact points (Yamane eqs. 10-13).
-skinwbc_unit_test(root_pose_test skinwbc_estimation)
+skinwbc_unit_test(root_pose_test skinwbc_estimation skinwbc_malloc_counter)
 # With the humanoid sim built, also check the estimate against the Atlas
 # model's ground-truth pelvis pose.
 if(TARGET skinwbc_humanoid)

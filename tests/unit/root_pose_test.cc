@@ -16,20 +16,12 @@
 #include <string>
 
 #include "tests/support/alloc_counter.h"
+#include "tests/support/malloc_counter.h"
 
 #ifdef SKINWBC_ROOT_POSE_WITH_HUMANOID
 #include "sim/humanoid/humanoid_dynamics.h"
 #endif
 
-// Eigen allocates with malloc, not operator new: count malloc too.
-extern "C" void* __libc_malloc(std::size_t n);
-namespace {
-thread_local std::size_t t_mallocs = 0;
-}
-extern "C" void* malloc(std::size_t n) {
-  ++t_mallocs;
-  return __libc_malloc(n);
-}
 
 namespace skinwbc::estimation {
 namespace {
@@ -240,18 +232,18 @@ TEST(RootPose, DoesNotAllocate) {
   ContactPoints world = world_dyn, root = root_dyn;  // stack storage, up to 16 points
   RootPose pose;
   estimate_root_pose(world, root, pose);
-  const std::size_t before = t_mallocs;
+  const std::size_t before = skinwbc::test::thread_mallocs();
   const test::AllocationGuard guard;
   for (int k = 0; k < 1000; ++k) {
     estimate_root_pose(world, root, pose);
     estimate_root_pose(world_dyn, root_dyn, pose);
   }
   EXPECT_EQ(guard.count(), 0u);
-  EXPECT_EQ(t_mallocs - before, 0u);
+  EXPECT_EQ(skinwbc::test::thread_mallocs() - before, 0u);
   EXPECT_LT(pose.rms_residual, 1e-12);
-  const std::size_t probe = t_mallocs;  // the counter itself works
+  const std::size_t probe = skinwbc::test::thread_mallocs();  // the counter itself works
   const Eigen::MatrixXd dyn = Eigen::MatrixXd::Constant(9, 9, 1.0);
-  EXPECT_GT(t_mallocs, probe);
+  EXPECT_GT(skinwbc::test::thread_mallocs(), probe);
   EXPECT_EQ(dyn(8, 8), 1.0);
 }
 
