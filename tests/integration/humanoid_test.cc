@@ -189,7 +189,10 @@ TEST(Humanoid, Stands60s) {
   const std::string r = run(spec, 50, dir);
   const auto truth = by_cycle<msg::HumanoidTruth>(r, "humanoid_truth");
   const auto cf = by_cycle<msg::ContactForces>(r, "contact_forces");
-  ASSERT_EQ(truth.size(), 30001u);  // every writer waits for the recorder
+  // Every writer waits until it sees the recorder, but the recorder's reader
+  // may see a writer some ms later and drop what came before (matching is
+  // known per side, docs/PERFORMANCE.md): measured 0-14 cycles at the start.
+  ASSERT_GT(truth.size(), 29900u);
   ASSERT_GT(cf.size(), 29900u);  // the optimizer waits for the recorder
   const Upright u = upright(truth);
   // Measured: 0.897-0.914 m over 60 s from 0.911 m; COM within 1 cm.
@@ -213,7 +216,7 @@ TEST(Humanoid, SurvivesPushes) {
   spec.pushes = "3 utorso 100 0 0 0.2; 5 utorso 0 100 0 0.2; 7 utorso -100 0 0 0.2";
   const std::string r = run(spec, 51, dir);
   const auto truth = by_cycle<msg::HumanoidTruth>(r, "humanoid_truth");
-  ASSERT_EQ(truth.size(), 4501u);
+  ASSERT_GT(truth.size(), 4400u);  // as in Stands60s: a few early cycles may be missed
   const Upright u = upright(truth);
   EXPECT_GT(u.min_z, 0.8);
   EXPECT_EQ(u.off_ground, 0u);
@@ -289,15 +292,19 @@ TEST(Humanoid, EstimatesTheRootPose) {
   const std::string r = run(spec, 53, dir);
   const auto truth = by_cycle<msg::HumanoidTruth>(r, "humanoid_truth");
   const auto dyn = by_cycle<msg::DynamicsTerms>(r, "dynamics");
-  ASSERT_EQ(dyn.size(), 2001u);
-  ASSERT_EQ(truth.size(), 2001u);
+  ASSERT_GT(dyn.size(), 1900u);  // as in Stands60s: a few early cycles may be missed
+  ASSERT_GT(truth.size(), 1900u);
   // Eqs. (10)-(13) from the encoders against the sim's pelvis. The
   // estimate's world is the stance's (feet flat on z = 0 under the pelvis
   // at the start), the sim's is the URDF's: they differ by the constant
   // offset of the first cycle, which is taken out (position and
   // orientation alike).
-  const auto& d0 = dyn.begin()->second;
-  const auto& t0 = truth.at(dyn.begin()->first);
+  // The first cycle both recordings hold.
+  auto first = dyn.begin();
+  while (first != dyn.end() && truth.count(first->first) == 0) ++first;
+  ASSERT_NE(first, dyn.end());
+  const auto& d0 = first->second;
+  const auto& t0 = truth.at(first->first);
   // Two windows: standing still after the blend, before the push (2-3 s),
   // and the whole run. In the blend from the posture controller and in the
   // push the feet rock on their soles for a moment: then neither the
