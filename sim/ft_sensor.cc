@@ -22,40 +22,49 @@ FtSensorConfig icub_ft_sensor_config() {
   return c;
 }
 
+FtNoiseModel::FtNoiseModel(const FtSensorConfig& config)
+    : bias_(config.bias), noise_std_(config.noise_std), rng_(config.seed) {
+  for (int k = 0; k < 6; ++k) {
+    if (!std::isfinite(bias_[k])) bad("bias[" + std::to_string(k) + "]", "finite", bias_[k]);
+    if (!(noise_std_[k] >= 0) || !std::isfinite(noise_std_[k])) {
+      bad("noise_std[" + std::to_string(k) + "]", "finite and >= 0", noise_std_[k]);
+    }
+  }
+}
+
+Wrench FtNoiseModel::apply(const Wrench& truth) {
+  Wrench w = truth;
+  for (int k = 0; k < 6; ++k) {
+    w[k] += bias_[k];
+    if (noise_std_[k] > 0) w[k] += noise_std_[k] * normal_(rng_);
+  }
+  return w;
+}
+
 FtSensor::FtSensor(const ArmScene& scene, const FtSensorConfig& config)
-    : scene_(scene), config_(config), rng_(config.seed) {
+    : scene_(scene), config_(config), noise_(config) {
   for (int k = 0; k < 3; ++k) {
     if (!std::isfinite(config_.position_in_upper_arm[k])) {
       bad("position_in_upper_arm[" + std::to_string(k) + "]", "finite",
           config_.position_in_upper_arm[k]);
     }
   }
-  for (int k = 0; k < 6; ++k) {
-    if (!std::isfinite(config_.bias[k])) bad("bias[" + std::to_string(k) + "]", "finite", config_.bias[k]);
-    if (!(config_.noise_std[k] >= 0) || !std::isfinite(config_.noise_std[k])) {
-      bad("noise_std[" + std::to_string(k) + "]", "finite and >= 0", config_.noise_std[k]);
-    }
-  }
   const ArmParams& p = scene_.arm().params();
   distal_mass_ = p.links[2].mass + p.links[3].mass;
 }
 
-Wrench FtSensor::true_wrench() const {
-  const ArmModel& arm = scene_.arm();
-  const SimTK::State& s = arm.state();
-  arm.system().realize(s, SimTK::Stage::Acceleration);
+Wrench cut_wrench(const SimTK::MultibodySystem& system, const SimTK::State& s,
+                  const SimTK::MobilizedBody* const* distal, int n_distal,
+                  const SimTK::MobilizedBody& sensor_body, const Vec3& position_in_sensor_body) {
   const SimTK::Vector_<SimTK::SpatialVec>& applied =
-      arm.system().getRigidBodyForces(s, SimTK::Stage::Dynamics);
-
-  const SimTK::MobilizedBody& upper = arm.upper_arm();
-  const SimTK::Transform& X_G2 = upper.getBodyTransform(s);
-  const SimTK::Vec3 p_S = X_G2 * SimTK::Vec3(config_.position_in_upper_arm[0],
-                                             config_.position_in_upper_arm[1],
-                                             config_.position_in_upper_arm[2]);
+      system.getRigidBodyForces(s, SimTK::Stage::Dynamics);
+  const SimTK::Transform& X_G2 = sensor_body.getBodyTransform(s);
+  const SimTK::Vec3 p_S = X_G2 * SimTK::Vec3(position_in_sensor_body[0], position_in_sensor_body[1],
+                                             position_in_sensor_body[2]);
   // Wrench (about p_S, world) that the proximal part exerts on the distal one.
   SimTK::Vec3 f_pd(0), m_pd(0);
-  for (int i = 2; i < kArmDof; ++i) {
-    const SimTK::MobilizedBody& b = arm.link(i);
+  for (int i = 0; i < n_distal; ++i) {
+    const SimTK::MobilizedBody& b = *distal[i];
     const SimTK::Transform& X_GB = b.getBodyTransform(s);
     const SimTK::MassProperties& mp = b.getBodyMassProperties(s);
     const double m = mp.getMass();
@@ -72,19 +81,20 @@ Wrench FtSensor::true_wrench() const {
     f_pd += f_in - F[1];
     m_pd += m_in - m_app;
   }
-  // Distal on proximal = −(proximal on distal); express in sensor (frame-2) axes.
+  // Distal on proximal = −(proximal on distal); express in sensor axes.
   const SimTK::Vec3 f_S = ~X_G2.R() * (-f_pd);
   const SimTK::Vec3 m_S = ~X_G2.R() * (-m_pd);
   return Wrench{f_S[0], f_S[1], f_S[2], m_S[0], m_S[1], m_S[2]};
 }
 
-Wrench FtSensor::read() {
-  Wrench w = true_wrench();
-  for (int k = 0; k < 6; ++k) {
-    w[k] += config_.bias[k];
-    if (config_.noise_std[k] > 0) w[k] += config_.noise_std[k] * normal_(rng_);
-  }
-  return w;
+Wrench FtSensor::true_wrench() const {
+  const ArmModel& arm = scene_.arm();
+  const SimTK::State& s = arm.state();
+  arm.system().realize(s, SimTK::Stage::Acceleration);
+  const SimTK::MobilizedBody* distal[kArmDof - 2] = {&arm.link(2), &arm.link(3)};
+  return cut_wrench(arm.system(), s, distal, kArmDof - 2, arm.upper_arm(), config_.position_in_upper_arm);
 }
+
+Wrench FtSensor::read() { return noise_.apply(true_wrench()); }
 
 }  // namespace skinwbc::sim

@@ -47,6 +47,12 @@
 
 #include "sim/obstacle.h"
 
+namespace SimTK {
+class MobilizedBody;
+class MultibodySystem;
+class State;
+}  // namespace SimTK
+
 namespace skinwbc::sim {
 
 /// (fx, fy, fz, mx, my, mz) in sensor axes, N and N m.
@@ -68,6 +74,33 @@ struct FtSensorConfig {
 /// 0.005 N m.
 FtSensorConfig icub_ft_sensor_config();
 
+/// The reading model shared by the arm's and the humanoid's F/T sensors:
+/// reading = truth + bias + N(0, noise_std²) per axis, in axis order, from
+/// a std::mt19937_64 seeded with config.seed (an axis with noise_std = 0
+/// draws nothing). Throws std::invalid_argument on non-finite bias or
+/// negative/non-finite noise. apply() allocates nothing.
+class FtNoiseModel {
+ public:
+  explicit FtNoiseModel(const FtSensorConfig& config);
+  Wrench apply(const Wrench& truth);
+
+ private:
+  Wrench bias_{};
+  Wrench noise_std_{};
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+};
+
+/// The Newton–Euler cut wrench of the equations above, shared with the
+/// humanoid (sim/humanoid/humanoid_model.h): the wrench the distal bodies
+/// (distal[0..n_distal), each with its inertia, its applied forces and its
+/// acceleration in s) exert on the rest, about the point
+/// position_in_sensor_body of sensor_body, in sensor_body's axes. s must be
+/// realized to Stage::Acceleration. No allocation.
+Wrench cut_wrench(const SimTK::MultibodySystem& system, const SimTK::State& s,
+                  const SimTK::MobilizedBody* const* distal, int n_distal,
+                  const SimTK::MobilizedBody& sensor_body, const Vec3& position_in_sensor_body);
+
 class FtSensor {
  public:
   /// Keeps a reference to scene (it must outlive the sensor). Throws
@@ -88,8 +121,7 @@ class FtSensor {
   const ArmScene& scene_;
   FtSensorConfig config_;
   double distal_mass_ = 0;
-  std::mt19937_64 rng_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
+  FtNoiseModel noise_;
 };
 
 }  // namespace skinwbc::sim

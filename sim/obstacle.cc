@@ -139,21 +139,44 @@ struct ArmContact {
 };
 
 // Needs s realized to Stage::Velocity.
+// The capsule's segment in the limb frame and its half length (a bounding
+// sphere test), precomputed once per force element.
+struct Segment {
+  SimTK::Vec3 a{0}, b{0};
+  double half_length = 0;
+  double radius = 0;
+};
+
+Segment segment(const Capsule& c) {
+  for (int k = 0; k < 3; ++k) {
+    if (!std::isfinite(c.a[k]) || !std::isfinite(c.b[k])) {
+      bad("Capsule a/b[" + std::to_string(k) + "]", "finite (m)", std::isfinite(c.a[k]) ? c.b[k] : c.a[k]);
+    }
+  }
+  if (!(c.radius > 0) || !std::isfinite(c.radius)) bad("Capsule radius", "finite and > 0 m", c.radius);
+  Segment g;
+  g.a = to_vec3(c.a);
+  g.b = to_vec3(c.b);
+  g.half_length = (g.b - g.a).norm() / 2;
+  g.radius = c.radius;
+  return g;
+}
+
 ArmContact arm_contact(const SimTK::State& s, const SimTK::MobilizedBody& forearm,
                        const SimTK::MobilizedBody& obstacle, const ObstacleParams& p,
-                       const SceneOptions& o) {
+                       const Segment& o) {
   ArmContact c;
   const SimTK::Transform& X_GF = forearm.getBodyTransform(s);
   const SimTK::Transform& X_GO = obstacle.getBodyTransform(s);
   const SimTK::Transform X_OF = ~X_GO * X_GF;
-  const SimTK::Vec3 a = X_OF * SimTK::Vec3(0, 0, 0);
-  const SimTK::Vec3 b = X_OF * SimTK::Vec3(0, 0, o.forearm_length);
+  const SimTK::Vec3 a = X_OF * o.a;
+  const SimTK::Vec3 b = X_OF * o.b;
   // Cheap rejection: bounding spheres.
   const double reach = p.shape == ObstacleShape::kCylinder
                            ? std::sqrt(p.radius * p.radius + p.height * p.height / 4)
                            : SimTK::Vec3(p.half_sizes[0], p.half_sizes[1], p.half_sizes[2]).norm();
   const SimTK::Vec3 mid = (a + b) / 2;
-  if (mid.norm() > reach + o.forearm_length / 2 + o.forearm_radius) return c;
+  if (mid.norm() > reach + o.half_length + o.radius) return c;
   // The signed distance from the segment a + t (b − a) is convex in t:
   // golden-section search, fixed iteration count (deterministic, 1e-9 in t).
   const double g = (std::sqrt(5.0) - 1) / 2;
@@ -176,11 +199,11 @@ ArmContact arm_contact(const SimTK::State& s, const SimTK::MobilizedBody& forear
   const SimTK::Vec3 x_O = a + t * (b - a);
   SimTK::Vec3 n_O;
   const double d = signed_distance(p, x_O, &n_O);
-  const double delta = o.forearm_radius - d;
+  const double delta = o.radius - d;
   if (delta <= 0) return c;
 
   const SimTK::Vec3 n_G = X_GO.R() * n_O;
-  const SimTK::Vec3 point_G = X_GO * (x_O - o.forearm_radius * n_O);
+  const SimTK::Vec3 point_G = X_GO * (x_O - o.radius * n_O);
   const SimTK::Vec3 v_F = forearm.findStationVelocityInGround(s, ~X_GF * point_G);
   const SimTK::Vec3 v_O = obstacle.findStationVelocityInGround(s, ~X_GO * point_G);
   const SimTK::Vec3 v_rel = v_F - v_O;  // forearm relative to obstacle
@@ -198,8 +221,8 @@ ArmContact arm_contact(const SimTK::State& s, const SimTK::MobilizedBody& forear
 class ObstacleContactForce : public SimTK::Force::Custom::Implementation {
  public:
   ObstacleContactForce(SimTK::MobilizedBody forearm, SimTK::MobilizedBody obstacle,
-                       const ObstacleParams& p, const SceneOptions& o)
-      : forearm_(forearm), obstacle_(obstacle), p_(p), o_(o) {
+                       const ObstacleParams& p, const Segment& o, double table_height)
+      : forearm_(forearm), obstacle_(obstacle), p_(p), o_(o), table_height_(table_height) {
     n_support_ = support_points(p_, support_);
   }
 
@@ -209,7 +232,7 @@ class ObstacleContactForce : public SimTK::Force::Custom::Implementation {
     const SimTK::Transform& X_GO = obstacle_.getBodyTransform(s);
     for (int k = 0; k < n_support_; ++k) {
       const SimTK::Vec3 p_G = X_GO * support_[k];
-      const double delta = o_.table_height - p_G[2];
+      const double delta = table_height_ - p_G[2];
       if (delta <= 0) continue;
       const SimTK::Vec3 v = obstacle_.findStationVelocityInGround(s, support_[k]);
       const double f_n = hunt_crossley(p_.table_stiffness, p_.dissipation, delta, -v[2]);
@@ -233,7 +256,8 @@ class ObstacleContactForce : public SimTK::Force::Custom::Implementation {
   SimTK::MobilizedBody forearm_;
   SimTK::MobilizedBody obstacle_;
   ObstacleParams p_;
-  SceneOptions o_;
+  Segment o_;
+  double table_height_ = 0;
   std::array<SimTK::Vec3, kSupportPoints> support_;
   int n_support_ = 0;
 };
@@ -314,8 +338,55 @@ ObstacleParams water_bottle_1l() {
 ObstacleParams bin_2l() { return bin("bin_2l", 2.0); }
 ObstacleParams bin_1_3l() { return bin("bin_1_3l", 1.3); }
 
+SimTK::MobilizedBody add_obstacle_body(SimTK::SimbodyMatterSubsystem& matter, const ObstacleParams& p,
+                                       double table_height) {
+  validate(p);
+  if (!std::isfinite(table_height)) bad("add_obstacle_body: table_height", "finite (m)", table_height);
+  const SimTK::MassProperties mp =
+      p.shape == ObstacleShape::kCylinder
+          ? SimTK::MassProperties(p.mass, SimTK::Vec3(0),
+                                  p.mass * SimTK::UnitInertia::cylinderAlongZ(p.radius,
+                                                                              p.height / 2))
+          : SimTK::MassProperties(p.mass, SimTK::Vec3(0),
+                                  p.mass * SimTK::UnitInertia::brick(to_vec3(p.half_sizes)));
+  SimTK::MobilizedBody::Free body(matter.updGround(), SimTK::Transform(),
+                                  SimTK::Body::Rigid(mp), SimTK::Transform());
+  body.setDefaultTransform(SimTK::Transform(
+      SimTK::Rotation(p.yaw, SimTK::ZAxis),
+      SimTK::Vec3(p.position_xy[0], p.position_xy[1], table_height + half_height(p))));
+  return body;
+}
+
+void add_obstacle_contact_force(SimTK::GeneralForceSubsystem& forces, const SimTK::MobilizedBody& limb,
+                                const Capsule& capsule, const SimTK::MobilizedBody& obstacle,
+                                const ObstacleParams& p, double table_height) {
+  const Segment g = segment(capsule);
+  SimTK::Force::Custom(forces, new ObstacleContactForce(limb, obstacle, p, g, table_height));
+}
+
+namespace {
+ContactInfo to_info(const ArmContact& c, const SimTK::Transform& X_GF) {
+  ContactInfo info;
+  if (!c.in_contact) return info;
+  info.in_contact = true;
+  info.point_in_forearm_frame = from_vec3(~X_GF * c.point_G);
+  info.normal_in_forearm_frame = from_vec3(~X_GF.R() * c.normal_G);
+  info.force_on_forearm_in_world = from_vec3(c.force_G);
+  info.normal_force = c.normal_force;
+  info.penetration = c.penetration;
+  return info;
+}
+}  // namespace
+
+ContactInfo capsule_contact(const SimTK::State& s, const SimTK::MobilizedBody& limb, const Capsule& capsule,
+                            const SimTK::MobilizedBody& obstacle, const ObstacleParams& p) {
+  // No validation here beyond segment()'s (fixed-cost, no allocation).
+  return to_info(arm_contact(s, limb, obstacle, p, segment(capsule)), limb.getBodyTransform(s));
+}
+
 struct ArmScene::Impl {
   std::vector<SimTK::MobilizedBody> bodies;
+  Segment forearm;
   mutable SimTK::State scratch;
 };
 
@@ -335,23 +406,15 @@ ArmScene::ArmScene(const ArmParams& arm_params, const std::vector<ObstacleParams
   if (!std::isfinite(options_.table_height)) {
     bad("SceneOptions: table_height", "finite", options_.table_height);
   }
+  Capsule capsule;
+  capsule.b = {0, 0, options_.forearm_length};
+  capsule.radius = options_.forearm_radius;
+  impl_->forearm = segment(capsule);
   for (const ObstacleParams& p : obstacles_) {
-    validate(p);
-    const SimTK::MassProperties mp =
-        p.shape == ObstacleShape::kCylinder
-            ? SimTK::MassProperties(p.mass, SimTK::Vec3(0),
-                                    p.mass * SimTK::UnitInertia::cylinderAlongZ(p.radius,
-                                                                                p.height / 2))
-            : SimTK::MassProperties(p.mass, SimTK::Vec3(0),
-                                    p.mass * SimTK::UnitInertia::brick(to_vec3(p.half_sizes)));
-    SimTK::MobilizedBody::Free body(arm_.upd_matter().updGround(), SimTK::Transform(),
-                                    SimTK::Body::Rigid(mp), SimTK::Transform());
-    body.setDefaultTransform(SimTK::Transform(
-        SimTK::Rotation(p.yaw, SimTK::ZAxis),
-        SimTK::Vec3(p.position_xy[0], p.position_xy[1], options_.table_height + half_height(p))));
+    SimTK::MobilizedBody body = add_obstacle_body(arm_.upd_matter(), p, options_.table_height);
     impl_->bodies.push_back(body);
-    SimTK::Force::Custom(arm_.upd_forces(),
-                         new ObstacleContactForce(arm_.forearm(), body, p, options_));
+    SimTK::Force::Custom(arm_.upd_forces(), new ObstacleContactForce(arm_.forearm(), body, p, impl_->forearm,
+                                                                     options_.table_height));
   }
   arm_.finalize_topology();
   impl_->scratch = arm_.state();
@@ -388,24 +451,10 @@ Vec3 ArmScene::obstacle_velocity(int i) const {
   return from_vec3(impl_->bodies[i].getBodyOriginVelocity(arm_.state()));
 }
 
-namespace {
-ContactInfo to_info(const ArmContact& c, const SimTK::Transform& X_GF) {
-  ContactInfo info;
-  if (!c.in_contact) return info;
-  info.in_contact = true;
-  info.point_in_forearm_frame = from_vec3(~X_GF * c.point_G);
-  info.normal_in_forearm_frame = from_vec3(~X_GF.R() * c.normal_G);
-  info.force_on_forearm_in_world = from_vec3(c.force_G);
-  info.normal_force = c.normal_force;
-  info.penetration = c.penetration;
-  return info;
-}
-}  // namespace
-
 ContactInfo ArmScene::contact(int i) const {
   const ObstacleParams& p = obstacle(i);
   const SimTK::State& s = arm_.state();
-  return to_info(arm_contact(s, arm_.forearm(), impl_->bodies[i], p, options_),
+  return to_info(arm_contact(s, arm_.forearm(), impl_->bodies[i], p, impl_->forearm),
                  arm_.forearm().getBodyTransform(s));
 }
 
@@ -424,7 +473,7 @@ ContactInfo ArmScene::contact_at(int i, const ArmModel::Vec& q) const {
     b.setUToFitVelocity(s, SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0)));
   }
   arm_.system().realize(s, SimTK::Stage::Velocity);
-  return to_info(arm_contact(s, arm_.forearm(), impl_->bodies[i], p, options_),
+  return to_info(arm_contact(s, arm_.forearm(), impl_->bodies[i], p, impl_->forearm),
                  arm_.forearm().getBodyTransform(s));
 }
 

@@ -42,6 +42,13 @@
 #include "sim/arm_model.h"
 #include "sim/arm_params.h"
 
+namespace SimTK {
+class GeneralForceSubsystem;
+class MobilizedBody;
+class SimbodyMatterSubsystem;
+class State;
+}  // namespace SimTK
+
 namespace skinwbc::sim {
 
 using Vec3 = std::array<double, 3>;
@@ -105,6 +112,37 @@ struct ContactInfo {
   double normal_force = 0;  ///< f_n ≥ 0, N
   double penetration = 0;   ///< δ ≥ 0 when in contact, m
 };
+
+/// A capsule fixed on a limb body: the points within `radius` of the
+/// segment from a to b (limb body frame, m). The arm's forearm is
+/// {(0, 0, 0), (0, 0, forearm_length), forearm_radius} in DH frame 3.
+struct Capsule {
+  Vec3 a{0, 0, 0};
+  Vec3 b{0, 0, 0};
+  double radius = 0;  ///< m, > 0
+};
+
+/// @name Simbody seams shared by ArmScene and the humanoid plant
+/// (sim/humanoid/humanoid_model.h): the obstacle body and its contact law,
+/// exactly as described at the top of this file. Call before
+/// realizeTopology(); the MobilizedBody handles must outlive the system.
+/// @{
+/// Validates p and adds a free body for it to `matter`, resting upright on
+/// the half-space z <= table_height at p.position_xy, p.yaw. Throws
+/// std::invalid_argument (validate()).
+SimTK::MobilizedBody add_obstacle_body(SimTK::SimbodyMatterSubsystem& matter, const ObstacleParams& p,
+                                       double table_height);
+/// Adds one Force::Custom to `forces`: capsule on `limb` vs the obstacle,
+/// and obstacle vs the table half-space z <= table_height. Throws
+/// std::invalid_argument for a capsule with non-finite points or radius <= 0.
+void add_obstacle_contact_force(SimTK::GeneralForceSubsystem& forces, const SimTK::MobilizedBody& limb,
+                                const Capsule& capsule, const SimTK::MobilizedBody& obstacle,
+                                const ObstacleParams& p, double table_height);
+/// The limb–obstacle contact in s (realized to Stage::Velocity): point and
+/// normal in the limb's body frame, force in world. No allocation.
+ContactInfo capsule_contact(const SimTK::State& s, const SimTK::MobilizedBody& limb, const Capsule& capsule,
+                            const SimTK::MobilizedBody& obstacle, const ObstacleParams& p);
+/// @}
 
 /// The arm plus a table and 0..N obstacles; owns the ArmModel.
 ///

@@ -7,6 +7,9 @@
 ///         sensor in the upper arm, from the Simbody contact with `obstacle`
 ///         (docs/SIM_SENSORS.md); contact_truth (ContactTruth) — the
 ///         ground truth of those contacts, for labels and evaluation only
+///         (robot = atlas: the same three from the right forearm and upper
+///         arm, sim/humanoid/forearm_sensors.h; the arm F/T topic parameter
+///         is arm_ft_topic there, ft_topic naming foot_ft)
 ///         status (ComponentStatus) — damping / waiting flags, rejected,
 ///         late and missed command counts, sensor-to-command latency
 ///
@@ -31,6 +34,7 @@
 #include "components/runtime/inbox.h"
 #include "components/runtime/node.h"
 #include "sim/arm_hardware.h"
+#include "sim/humanoid/forearm_sensors.h"
 #include "sim/humanoid_hardware.h"
 #include "sim/ft_sensor.h"
 #include "sim/skin_model.h"
@@ -178,6 +182,15 @@ struct HumanoidIo {
   runtime::AsyncWriter<msg::FootWrenches>& ft_out;
   runtime::AsyncWriter<msg::HumanoidTruth>& truth_out;
   runtime::Inbox<msg::PushCommand>* push_in = nullptr;  // null: no push topic
+  // Right-forearm skin and arm F/T (`sensors`); null: none.
+  sim::ForearmSensors* arm = nullptr;
+  runtime::AsyncWriter<msg::SkinFrame>* skin_out = nullptr;
+  runtime::AsyncWriter<msg::Wrench>* arm_ft_out = nullptr;
+  runtime::AsyncWriter<msg::ContactTruth>* contact_out = nullptr;
+  double dt = 0.002;
+  msg::SkinFrame skin_frame{};
+  msg::Wrench wrench{};
+  msg::ContactTruth contact{};
   msg::JointState st{};
   msg::FootWrenches ft{};
   msg::HumanoidTruth truth{};
@@ -219,6 +232,37 @@ struct HumanoidIo {
     ft.stamp_ns(monotonic_ns());
     ft_out.write(ft);
     publish_truth();
+    if (arm != nullptr) publish_arm_sensors();
+  }
+  // The skin, arm F/T and contact truth of this cycle, as the arm's path
+  // publishes them (the contact point is in the forearm skin frame S).
+  void publish_arm_sensors() {
+    arm->sample(dt);
+    const auto& c = arm->contact_truth();
+    contact.cycle(cycle);
+    contact.sim_time(hw.time());
+    contact.force(c.force);
+    contact.point(c.point);
+    contact.normal_force(c.normal_force);
+    contact.mask(c.mask);
+    contact.n_obstacles(c.n_obstacles);
+    contact.stamp_ns(monotonic_ns());
+    contact_out->write(contact);
+    skin_frame.cycle(cycle);
+    skin_frame.sim_time(hw.time());
+    skin_frame.n_taxels(sim::ForearmSensors::kNumTaxels);
+    std::copy(std::begin(arm->taxels()), std::end(arm->taxels()), skin_frame.taxels().begin());
+    skin_frame.stamp_ns(monotonic_ns());
+    skin_out->write(skin_frame);
+    const auto& w = arm->ft();
+    for (std::size_t i = 0; i < 3; ++i) {
+      wrench.force()[i] = w[i];
+      wrench.torque()[i] = w[i + 3];
+    }
+    wrench.cycle(cycle);
+    wrench.sim_time(hw.time());
+    wrench.stamp_ns(monotonic_ns());
+    arm_ft_out->write(wrench);
   }
   void publish_truth() {
     const auto& m = hw.model();
@@ -650,6 +694,14 @@ void run_humanoid(runtime::Node& node) {
   // Readers of humanoid_truth to wait for (a recorder that wants cycle 0).
   const int truth_readers = static_cast<int>(p.get_int("expect_truth_readers", 0, 0, 64));
   const std::string push_topic = p.get_string("push_topic", "push");
+  // The right forearm's obstacle and sensors (docs/SIM_SENSORS.md). The arm
+  // F/T topic parameter is arm_ft_topic: ft_topic names foot_ft here.
+  const std::string obstacle =
+      p.get_choice("obstacle", "none", {"none", "water_bottle_1l", "bin_2l", "bin_1_3l"});
+  hp.obstacle = sim::atlas_obstacle(obstacle);
+  const bool sensors = p.get_bool("sensors", false);
+  // Readers of skin_raw and of the arm's ft_raw to wait for before cycle 0.
+  const int skin_readers = static_cast<int>(p.get_int("expect_skin_readers", 0, 0, 64));
   auto cmd_in = std::make_unique<runtime::Inbox<msg::TorqueCommand>>(
       node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
   std::unique_ptr<runtime::Inbox<msg::PushCommand>> push_in;
@@ -663,6 +715,17 @@ void run_humanoid(runtime::Node& node) {
       node.participant(), p.get_string("ft_topic", "foot_ft"), runtime::qos::kControl);
   auto truth_out = std::make_unique<runtime::AsyncWriter<msg::HumanoidTruth>>(
       node.participant(), p.get_string("truth_topic", "humanoid_truth"), runtime::qos::kControl);
+  std::unique_ptr<runtime::AsyncWriter<msg::SkinFrame>> skin_out;
+  std::unique_ptr<runtime::AsyncWriter<msg::Wrench>> arm_ft_out;
+  std::unique_ptr<runtime::AsyncWriter<msg::ContactTruth>> contact_out;
+  if (sensors) {
+    contact_out = std::make_unique<runtime::AsyncWriter<msg::ContactTruth>>(
+        node.participant(), p.get_string("contact_truth_topic", "contact_truth"), runtime::qos::kControl);
+    skin_out = std::make_unique<runtime::AsyncWriter<msg::SkinFrame>>(
+        node.participant(), p.get_string("skin_topic", "skin_raw"), runtime::qos::kControl);
+    arm_ft_out = std::make_unique<runtime::AsyncWriter<msg::Wrench>>(
+        node.participant(), p.get_string("arm_ft_topic", "ft_raw"), runtime::qos::kControl);
+  }
   std::unique_ptr<sim::HumanoidHardware> hw;
   try {
     hw = std::make_unique<sim::HumanoidHardware>(hp, hc);
@@ -671,6 +734,17 @@ void run_humanoid(runtime::Node& node) {
   } catch (const std::invalid_argument& e) {
     p.reject("pushes", std::string("valid pushes (") + e.what() + ")");
   }
+  std::unique_ptr<sim::ForearmSensors> arm;
+  if (sensors && hw) {
+    sim::ForearmSensorsConfig ac;
+    ac.skin.seed = hc.seed + 1;  // independent streams, one seed to set (as the arm's)
+    ac.ft.seed = hc.seed + 2;
+    try {
+      arm = std::make_unique<sim::ForearmSensors>(hw->model(), ac);
+    } catch (const sim::UrdfError& e) {
+      p.reject("sensors", std::string("a URDF with the forearm and upper-arm links (") + e.what() + ")");
+    }
+  }
   p.finish();
   if (hw->n_joints() > static_cast<int>(msg::kMaxJoints)) {
     p.reject("urdf", "at most " + std::to_string(msg::kMaxJoints) + " joints");
@@ -678,9 +752,19 @@ void run_humanoid(runtime::Node& node) {
   node.require(*state_out, expect_readers, "writer");
   node.require(*ft_out, sensor_readers, "writer");
   node.require(*truth_out, truth_readers, "writer");
+  if (sensors) {
+    // In lock-step a reader that matches after cycle 0's sample never gets it.
+    node.require(*skin_out, skin_readers, "writer");
+    node.require(*arm_ft_out, skin_readers, "writer");
+  }
   if (!node.wait_for_peers()) return;
   HumanoidIo io{node, *hw, *state_out, *ft_out, *truth_out};
   io.push_in = push_in.get();
+  io.arm = arm.get();
+  io.skin_out = skin_out.get();
+  io.arm_ft_out = arm_ft_out.get();
+  io.contact_out = contact_out.get();
+  io.dt = hc.dt;
   io.q.resize(hw->n_joints());
   io.qd.resize(hw->n_joints());
   io.tau.resize(hw->n_joints());

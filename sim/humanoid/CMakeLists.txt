@@ -3,6 +3,8 @@
 #   humanoid_model   the PLANT: Simbody free-floating tree, compliant foot
 #                    contact, joint stops and damping, sensors, pushes
 #   humanoid_dynamics the CONTROLLER-SIDE rigid-body model (M, c + g, J, COM)
+#   forearm_sensors  the right forearm's skin and the arm F/T readings (the
+#                    4-DoF arm's models, skinwbc_arm_sensors, on the plant)
 # Headers are included as "sim/humanoid/<name>.h".
 
 # Debian's urdfdom-config.cmake exports imported targets urdfdom::urdfdom_model
@@ -20,12 +22,13 @@ add_library(skinwbc_humanoid STATIC
   urdf_robot.cc
   humanoid_dynamics.cc
   humanoid_model.cc
+  forearm_sensors.cc
 )
 target_include_directories(skinwbc_humanoid PUBLIC ${PROJECT_SOURCE_DIR})
 # SYSTEM so Simbody's own headers do not trip our warning flags.
 target_include_directories(skinwbc_humanoid SYSTEM PUBLIC ${Simbody_INCLUDE_DIR})
 target_link_libraries(skinwbc_humanoid
-  PUBLIC ${Simbody_LIBRARIES} Eigen3::Eigen
+  PUBLIC ${Simbody_LIBRARIES} Eigen3::Eigen skinwbc_arm_sensors
   PRIVATE urdfdom::urdfdom_model tinyxml2::tinyxml2 ZLIB::ZLIB)
 target_compile_definitions(skinwbc_humanoid PUBLIC
   SKINWBC_ATLAS_URDF="${SKINWBC_ATLAS_URDF}")

@@ -9,6 +9,8 @@
 
 #include <Simbody.h>
 
+#include "sim/ft_sensor.h"
+
 namespace skinwbc::sim {
 namespace {
 
@@ -71,7 +73,44 @@ void validate(const HumanoidParams& p) {
   require(positive(p.max_step) && p.max_step <= 1e-2, "max_step", "in (0, 0.01] s", p.max_step);
   require(positive(p.feet.sole_length), "feet.sole_length", "finite and > 0 m", p.feet.sole_length);
   require(positive(p.feet.sole_width), "feet.sole_width", "finite and > 0 m", p.feet.sole_width);
+  require(std::isfinite(p.obstacle_stand_height), "obstacle_stand_height", "finite (m)", p.obstacle_stand_height);
+  require(positive(p.forearm_radius), "forearm_radius", "finite and > 0 m", p.forearm_radius);
+  require(positive(p.forearm_length), "forearm_length", "finite and > 0 m", p.forearm_length);
+  for (int k = 0; k < 3; ++k) {
+    require(std::isfinite(p.arm_ft_position[k]), "arm_ft_position", "finite (m)", p.arm_ft_position[k]);
+  }
+  if (p.obstacle) validate(*p.obstacle);  // names the ObstacleParams field
 }
+
+// The forearm skin frame S in the forearm link frame L: z_S = −y_L (towards
+// the hand), x_S = x_L, y_S = z_L, i.e. a rotation of +π/2 about x_L.
+Eigen::Isometry3d skin_in_link() {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  return X;
+}
+
+// Placement beside the right arm. Forward kinematics of the plant's own
+// bodies (link_pose of r_farm at the crouched stance with r_arm_shx and
+// r_arm_elx interpolated linearly from (1.3, −0.3) to (0.25, −1.4), the
+// teapot's "spout" move; a minimum-jerk profile visits the same poses):
+// the forearm stays at x ≈ 0.15…0.22 and sweeps in the frontal plane from
+// hanging (wrist at y = −0.50, z = 0.90; hand end y = −0.57, z = 0.79)
+// through horizontal, pointing outwards, halfway (y = −0.72…−0.84,
+// z ≈ 1.16), to pointing up at the end (y = −0.69…−0.74, z = 1.46…1.57).
+// Between 60 % and 80 % of the move the forearm reaches furthest out
+// (end at y ≈ −0.84…−0.85, z ≈ 1.25…1.42). So the obstacle stands on a
+// stand whose top is at z = 1.30 with its inner face at y = −0.82: the
+// rising forearm's outer side and end run into its lower inner edge and
+// knock it over. Measured with the 2 s minimum-jerk spout move under joint
+// PD while standing (humanoid_skin_test's controller): contact from ≈ 57 %
+// of the move for 0.1–0.4 s, peak normal force 150–170 N; every preset ends
+// on its side on the stand, outboard of the arm (bottle centre at
+// y ≈ −0.83, bins pushed out to ≈ −1.07). At the
+// start and at the final spout pose (outermost capsule point y = −0.756,
+// at z = 1.51) the forearm is clear of the obstacle's place.
+constexpr double kAtlasObstacleX = 0.20;
+constexpr double kAtlasObstacleInnerY = -0.82;
 
 // Integrator choice. Measured on this model: 5 s standing under joint PD
 // with a 20 N s push, 1 kHz control, wall time per 1 ms step on the shared
@@ -115,6 +154,22 @@ struct Push {
 
 }  // namespace
 
+ObstacleParams place_beside_atlas_right_arm(ObstacleParams p) {
+  const double inner_half_width = p.shape == ObstacleShape::kCylinder ? p.radius : p.half_sizes[1];
+  p.position_xy = {kAtlasObstacleX, kAtlasObstacleInnerY - inner_half_width};
+  p.yaw = 0;
+  return p;
+}
+
+std::optional<ObstacleParams> atlas_obstacle(const std::string& name) {
+  if (name == "none") return std::nullopt;
+  if (name == "water_bottle_1l") return place_beside_atlas_right_arm(water_bottle_1l());
+  if (name == "bin_2l") return place_beside_atlas_right_arm(bin_2l());
+  if (name == "bin_1_3l") return place_beside_atlas_right_arm(bin_1_3l());
+  throw std::invalid_argument("atlas_obstacle: name must be one of none, water_bottle_1l, bin_2l, bin_1_3l, got '" +
+                              name + "'");
+}
+
 std::map<std::string, double> atlas_crouched_stance() {
   // Hip pitch + knee + ankle pitch = 0 keeps each foot parallel to the
   // pelvis; the arms hang (shoulder roll ±1.3 rad), elbows and wrists a
@@ -148,6 +203,18 @@ struct HumanoidModel::Impl {
   int n = 0;
   int nu = 0;
   double static_penetration = 0;
+
+  // Right forearm, obstacle, arm F/T (see the header).
+  int forearm_l = -1, ft_l = -1;            // link indices, −1: not in the URDF
+  SimTK::MobilizedBody forearm_body, ft_body;
+  SimTK::Transform X_BS;                    // skin frame in the forearm body
+  Capsule capsule;                          // in the forearm body frame
+  bool has_obstacle = false;
+  SimTK::MobilizedBody obstacle_body;
+  std::vector<const SimTK::MobilizedBody*> distal;  // bodies distal to the F/T cut
+  double distal_mass = 0;
+  Vec3 ft_position_in_body{0, 0, 0};
+  SimTK::Rotation R_BL_ft;                  // arm_ft_link frame in its body
 
   // Inputs and workspaces.
   Vector tau_limit, q0, tau;
@@ -217,7 +284,45 @@ struct HumanoidModel::Impl {
         }
       }
     }
+    // Right forearm capsule, obstacle (only when asked for: without one the
+    // system is exactly the plant without this feature), F/T cut.
+    forearm_l = robot.find_link(p.forearm_link);
+    ft_l = robot.find_link(p.arm_ft_link);
+    if (p.obstacle) forearm_l = robot.find_link(robot.require_link(p.forearm_link, "HumanoidParams.forearm_link").name);
+    if (forearm_l >= 0) {
+      forearm_body = matter.updMobilizedBody(SimTK::MobilizedBodyIndex(tree.link_mobod[forearm_l]));
+      const Eigen::Isometry3d X_BS_e = tree.link_in_body[forearm_l] * skin_in_link();
+      X_BS = to_simtk(X_BS_e);
+      const Eigen::Vector3d a = X_BS_e * Eigen::Vector3d::Zero();
+      const Eigen::Vector3d b = X_BS_e * Eigen::Vector3d(0, 0, p.forearm_length);
+      capsule.a = {a.x(), a.y(), a.z()};
+      capsule.b = {b.x(), b.y(), b.z()};
+      capsule.radius = p.forearm_radius;
+    }
+    if (p.obstacle) {
+      obstacle_body = add_obstacle_body(matter, *p.obstacle, p.obstacle_stand_height);
+      add_obstacle_contact_force(forces, forearm_body, capsule, obstacle_body, *p.obstacle, p.obstacle_stand_height);
+      has_obstacle = true;
+    }
+    if (ft_l >= 0) {
+      ft_body = matter.updMobilizedBody(SimTK::MobilizedBodyIndex(tree.link_mobod[ft_l]));
+      const Eigen::Vector3d at = tree.link_in_body[ft_l] * p.arm_ft_position;
+      ft_position_in_body = {at.x(), at.y(), at.z()};
+      R_BL_ft = to_simtk(tree.link_in_body[ft_l]).R();
+    }
     default_state = system.realizeTopology();
+    if (ft_l >= 0) {
+      for (int b = 0; b < matter.getNumBodies(); ++b) {
+        const SimTK::MobilizedBody& mb = matter.getMobilizedBody(SimTK::MobilizedBodyIndex(b));
+        for (const SimTK::MobilizedBody* a = &mb; !a->isGround(); a = &a->getParentMobilizedBody()) {
+          if (a->getMobilizedBodyIndex() == ft_body.getMobilizedBodyIndex()) {
+            distal.push_back(&mb);
+            distal_mass += mb.getDefaultMassProperties().getMass();
+            break;
+          }
+        }
+      }
+    }
     system.realizeModel(default_state);
     nu = default_state.getNU();
 
@@ -539,13 +644,86 @@ const HumanoidModel::Vector& HumanoidModel::joint_positions() const { return imp
 const HumanoidModel::Vector& HumanoidModel::joint_velocities() const { return impl_->qd; }
 const HumanoidModel::Vector& HumanoidModel::joint_torques() const { return impl_->tau_j; }
 
+// With an obstacle the system's mass centre is not the robot's: leave the
+// obstacle body out. Without one, Simbody's (the plant as before).
 Eigen::Vector3d HumanoidModel::com_position() const {
-  return to_eigen(impl_->matter.calcSystemMassCenterLocationInGround(impl_->state()));
+  const Impl& m = *impl_;
+  if (!m.has_obstacle) return to_eigen(m.matter.calcSystemMassCenterLocationInGround(m.state()));
+  const SimTK::State& s = m.state();
+  SimTK::Vec3 sum(0);
+  double mass = 0;
+  for (int b = 1; b < m.matter.getNumBodies(); ++b) {
+    const SimTK::MobilizedBody& mb = m.matter.getMobilizedBody(SimTK::MobilizedBodyIndex(b));
+    if (mb.getMobilizedBodyIndex() == m.obstacle_body.getMobilizedBodyIndex()) continue;
+    const double mb_mass = mb.getBodyMass(s);
+    sum += mb_mass * mb.findMassCenterLocationInGround(s);
+    mass += mb_mass;
+  }
+  return to_eigen(sum / mass);
 }
 
 Eigen::Vector3d HumanoidModel::com_velocity() const {
-  return to_eigen(impl_->matter.calcSystemMassCenterVelocityInGround(impl_->state()));
+  const Impl& m = *impl_;
+  if (!m.has_obstacle) return to_eigen(m.matter.calcSystemMassCenterVelocityInGround(m.state()));
+  const SimTK::State& s = m.state();
+  SimTK::Vec3 sum(0);
+  double mass = 0;
+  for (int b = 1; b < m.matter.getNumBodies(); ++b) {
+    const SimTK::MobilizedBody& mb = m.matter.getMobilizedBody(SimTK::MobilizedBodyIndex(b));
+    if (mb.getMobilizedBodyIndex() == m.obstacle_body.getMobilizedBodyIndex()) continue;
+    const double mb_mass = mb.getBodyMass(s);
+    sum += mb_mass * mb.findStationVelocityInGround(s, mb.getBodyMassCenterStation(s));
+    mass += mb_mass;
+  }
+  return to_eigen(sum / mass);
 }
+
+bool HumanoidModel::has_obstacle() const { return impl_->has_obstacle; }
+
+Eigen::Isometry3d HumanoidModel::obstacle_pose() const {
+  if (!impl_->has_obstacle) throw std::logic_error("HumanoidModel::obstacle_pose: no obstacle (HumanoidParams.obstacle is none)");
+  return to_eigen(impl_->obstacle_body.getBodyTransform(impl_->state()));
+}
+
+Eigen::Isometry3d HumanoidModel::forearm_skin_pose() const {
+  const Impl& m = *impl_;
+  if (m.forearm_l < 0) {
+    m.robot.require_link(m.params.forearm_link, "HumanoidParams.forearm_link");  // throws UrdfError
+  }
+  return to_eigen(m.forearm_body.getBodyTransform(m.state()) * m.X_BS);
+}
+
+ContactInfo HumanoidModel::forearm_contact() const {
+  const Impl& m = *impl_;
+  if (!m.has_obstacle) return ContactInfo{};
+  ContactInfo c = capsule_contact(m.state(), m.forearm_body, m.capsule, m.obstacle_body, *m.params.obstacle);
+  if (!c.in_contact) return c;
+  // Body frame -> skin frame S.
+  const SimTK::Vec3 p = ~m.X_BS * SimTK::Vec3(c.point_in_forearm_frame[0], c.point_in_forearm_frame[1],
+                                              c.point_in_forearm_frame[2]);
+  const SimTK::Vec3 nrm = ~m.X_BS.R() * SimTK::Vec3(c.normal_in_forearm_frame[0], c.normal_in_forearm_frame[1],
+                                                    c.normal_in_forearm_frame[2]);
+  c.point_in_forearm_frame = {p[0], p[1], p[2]};
+  c.normal_in_forearm_frame = {nrm[0], nrm[1], nrm[2]};
+  return c;
+}
+
+HumanoidModel::Vector6 HumanoidModel::arm_ft_truth() const {
+  const Impl& m = *impl_;
+  if (m.ft_l < 0) m.robot.require_link(m.params.arm_ft_link, "HumanoidParams.arm_ft_link");  // throws UrdfError
+  const SimTK::State& s = m.state();
+  m.system.realize(s, SimTK::Stage::Acceleration);  // done by update_outputs(); a no-op here
+  const Wrench w = cut_wrench(m.system, s, m.distal.data(), static_cast<int>(m.distal.size()), m.ft_body,
+                              m.ft_position_in_body);
+  // Body axes -> arm_ft_link axes.
+  const SimTK::Vec3 f = ~m.R_BL_ft * SimTK::Vec3(w[0], w[1], w[2]);
+  const SimTK::Vec3 t = ~m.R_BL_ft * SimTK::Vec3(w[3], w[4], w[5]);
+  Vector6 out;
+  out << f[0], f[1], f[2], t[0], t[1], t[2];
+  return out;
+}
+
+double HumanoidModel::arm_ft_distal_mass() const { return impl_->distal_mass; }
 
 double HumanoidModel::total_mass() const { return impl_->tree.total_mass; }
 

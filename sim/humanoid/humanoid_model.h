@@ -42,6 +42,27 @@
 /// centre of pressure on the ground plane (world) and the free moment about
 /// it; in_contact when F_z > 1 N.
 ///
+/// Right forearm and arm F/T (the 4-DoF arm's sensors on Atlas; layout and
+/// placement in docs/SIM_SENSORS.md, readings with noise in
+/// sim/humanoid/forearm_sensors.h):
+///  - obstacle (HumanoidParams::obstacle, none by default): one of the arm's
+///    obstacles (sim/obstacle.h) as a free Simbody body on a stand (the
+///    half-space z <= obstacle_stand_height, which only the obstacle
+///    touches), with the arm's contact law (Hunt–Crossley + regularized
+///    Coulomb, obstacle.h) against a capsule on the forearm link. With no
+///    obstacle nothing is added to the system: the plant is the same as
+///    without this feature, bit for bit.
+///  - the forearm skin frame S: origin at the forearm link origin (the
+///    r_arm_wry joint), z_S along the forearm towards the hand (link −y),
+///    x_S = link x, y_S = link z. The capsule is z_S ∈ [0, forearm_length],
+///    radius forearm_radius (Atlas's r_farm collision cylinder:
+///    0.125 m × 0.045 m). forearm_contact() reports point and normal in S.
+///  - arm F/T truth: the wrench the distal part (arm_ft_link and every body
+///    below it: r_uarm, r_larm, r_farm, r_hand, plus the obstacle contact)
+///    exerts on the proximal part, about arm_ft_position (arm_ft_link
+///    frame), in that link's axes — the Newton–Euler cut of sim/ft_sensor.h
+///    (ASSUMPTION, as on the arm: all of arm_ft_link's mass is distal).
+///
 /// Not thread-safe. step() does not allocate in our code; Simbody's
 /// integrator and realize calls allocate small temporaries internally.
 
@@ -58,6 +79,7 @@
 
 #include "sim/humanoid/humanoid_dynamics.h"
 #include "sim/humanoid/urdf_robot.h"
+#include "sim/obstacle.h"
 
 namespace SimTK {
 class MultibodySystem;
@@ -73,6 +95,22 @@ enum class PlantIntegrator { kRungeKutta3, kRungeKutta2, kSemiExplicitEuler2, kR
 /// A slightly crouched double-support stance with the feet flat and parallel
 /// to the pelvis (hip pitch + knee + ankle pitch = 0), arms down at the sides.
 std::map<std::string, double> atlas_crouched_stance();
+
+/// Top of Atlas's obstacle stand, world z, m: the default placement (see
+/// place_beside_atlas_right_arm()).
+inline constexpr double kAtlasObstacleStandHeight = 1.30;
+
+/// One of the arm's obstacles moved to where Atlas's right forearm meets it
+/// in the teapot's "spout" move (deploy/motions/teapot.motion, 3 s to 5 s:
+/// r_arm_shx 1.3 → 0.25, r_arm_elx −0.3 → −1.4; measured sweep in
+/// humanoid_model.cc): centred at x = 0.20 m, inner face (towards the robot)
+/// at y = −0.82 m, on the stand at kAtlasObstacleStandHeight. Mass, size,
+/// stiffness, damping and friction are the arm's.
+ObstacleParams place_beside_atlas_right_arm(ObstacleParams p);
+/// "none" → nullopt; "water_bottle_1l", "bin_2l", "bin_1_3l" → the arm's
+/// preset, placed by place_beside_atlas_right_arm(). Throws
+/// std::invalid_argument naming the choices for anything else.
+std::optional<ObstacleParams> atlas_obstacle(const std::string& name);
 
 struct HumanoidParams {
   std::string urdf_path = kDefaultAtlasUrdf;
@@ -117,6 +155,20 @@ struct HumanoidParams {
   double ankle_ft_force_noise_std = 1.0;    ///< N
   double ankle_ft_moment_noise_std = 0.05;  ///< N m
   std::uint64_t seed = 1;
+  /// @}
+
+  /// @name Right forearm obstacle and arm F/T (see the file comment)
+  /// @{
+  /// None (default): no obstacle body and no contact force are built.
+  std::optional<ObstacleParams> obstacle;
+  double obstacle_stand_height = kAtlasObstacleStandHeight;  ///< m, world z of the stand top
+  std::string forearm_link = "r_farm";  ///< carries the capsule and the skin
+  double forearm_radius = 0.045;        ///< m, capsule radius (URDF collision cylinder)
+  double forearm_length = 0.125;        ///< m, capsule segment z_S ∈ [0, L]
+  std::string arm_ft_link = "r_uarm";   ///< the link the arm F/T sensor sits in
+  /// Sensor origin in arm_ft_link's frame, m: 2 cm below the r_arm_ely
+  /// joint (the shoulder end of the upper arm; the elbow is at y = −0.119).
+  Eigen::Vector3d arm_ft_position{0.0, -0.02, 0.0};
   /// @}
 
   /// Initial joint angles by name (others 0). Checked against joint_names().
@@ -208,6 +260,23 @@ class HumanoidModel {
   const Vector& encoder_positions() const;
   const Vector& joint_torque_sensors() const;
   const Vector6& ankle_ft(Foot foot) const;
+  /// @}
+
+  /// @name Right forearm and arm F/T truth (at the current state; no allocation)
+  /// @{
+  bool has_obstacle() const;
+  /// The obstacle's centre pose, world; throws std::logic_error without one.
+  Eigen::Isometry3d obstacle_pose() const;
+  /// The forearm skin frame S in the world.
+  Eigen::Isometry3d forearm_skin_pose() const;
+  /// Capsule–obstacle contact: point and normal in S, force (obstacle on
+  /// forearm) in world. in_contact false without an obstacle.
+  ContactInfo forearm_contact() const;
+  /// (force N; moment N m) distal on proximal about arm_ft_position, in
+  /// arm_ft_link axes.
+  Vector6 arm_ft_truth() const;
+  /// Σ mass of the bodies distal to the arm F/T cut, kg.
+  double arm_ft_distal_mass() const;
   /// @}
 
   /// @name Disturbances
