@@ -100,17 +100,19 @@ Eigen::Isometry3d skin_in_link() {
 // z ≈ 1.16), to pointing up at the end (y = −0.69…−0.74, z = 1.46…1.57).
 // Between 60 % and 80 % of the move the forearm reaches furthest out
 // (end at y ≈ −0.84…−0.85, z ≈ 1.25…1.42). So the obstacle stands on a
-// stand whose top is at z = 1.30 with its inner face at y = −0.82: the
-// rising forearm's outer side and end run into its lower inner edge and
-// knock it over. Measured with the 2 s minimum-jerk spout move under joint
-// PD while standing (humanoid_skin_test's controller): contact from ≈ 57 %
-// of the move for 0.1–0.4 s, peak normal force 150–170 N; every preset ends
-// on its side on the stand, outboard of the arm (bottle centre at
-// y ≈ −0.83, bins pushed out to ≈ −1.07). At the
-// start and at the final spout pose (outermost capsule point y = −0.756,
-// at z = 1.51) the forearm is clear of the obstacle's place.
+// stand whose top is at z = 1.30 with its inner face at y = −0.74: the
+// rising forearm meets its lower inner edge mid-forearm, where the skin is
+// (z ≈ 0.09–0.10 m along the forearm, inside the rings of 0.01–0.115 m),
+// and knocks it over. Measured with the 2 s minimum-jerk spout move under
+// joint PD while standing (humanoid_skin_test's controller): 254 ms of
+// contact, the nearest taxel fired on 249 of them, peak normal force
+// 132 N; the bottle is knocked in towards the robot (centre y −0.78 →
+// −0.45) and the final spout pose is clear of it. With the inner face at
+// −0.82 the wrist end met the obstacle at z ≈ 0.14–0.15 m, beyond the skin,
+// which then answered with the weak tails of its kernels only (measured in
+// humanoid_test's SpoutMeetsTheBottle through DDS).
 constexpr double kAtlasObstacleX = 0.20;
-constexpr double kAtlasObstacleInnerY = -0.82;
+constexpr double kAtlasObstacleInnerY = -0.74;
 
 // Integrator choice. Measured on this model: 5 s standing under joint PD
 // with a 20 N s push, 1 kHz control, wall time per 1 ms step on the shared

@@ -104,7 +104,7 @@ inline constexpr double kAtlasObstacleStandHeight = 1.30;
 /// in the teapot's "spout" move (deploy/motions/teapot.motion, 3 s to 5 s:
 /// r_arm_shx 1.3 → 0.25, r_arm_elx −0.3 → −1.4; measured sweep in
 /// humanoid_model.cc): centred at x = 0.20 m, inner face (towards the robot)
-/// at y = −0.82 m, on the stand at kAtlasObstacleStandHeight. Mass, size,
+/// at y = −0.74 m, on the stand at kAtlasObstacleStandHeight. Mass, size,
 /// stiffness, damping and friction are the arm's.
 ObstacleParams place_beside_atlas_right_arm(ObstacleParams p);
 /// "none" → nullopt; "water_bottle_1l", "bin_2l", "bin_1_3l" → the arm's

@@ -12,6 +12,9 @@
 //   EstimatesTheRootPose eqs. (10)-(13) against the sim's pelvis
 //   PushFromTheTopic     a push sent on `push` is applied in full; one on
 //                        a link the robot lacks is refused and counted
+//   SpoutMeetsTheBottle  the teapot's right forearm hits the 1 L bottle:
+//                        contact_truth, the forearm skin and the arm F/T
+//                        all see it, over DDS
 #include <gtest/gtest.h>
 
 #include <tinyxml2.h>
@@ -62,6 +65,7 @@ struct RunSpec {
   std::string pushes;
   bool with_dynamics = false;  // record DynamicsTerms too (16 kB a cycle)
   bool with_joints = false;    // record joint_state and reference
+  bool with_skin = false;      // the 1 L bottle beside the right arm; record skin_raw, ft_raw, contact_truth
 };
 
 // The shipped graph, made to run `spec` and record into `out`: the
@@ -89,6 +93,12 @@ std::string graph_xml(const RunSpec& spec, const std::string& out) {
   if (spec.with_joints) {
     topics += ",joint_state:JointState,reference:ReferenceSample";
     set_param(sim, "expect_readers", "3");
+  }
+  if (spec.with_skin) {
+    set_param(sim, "obstacle", "water_bottle_1l");
+    set_param(sim, "sensors", "true");
+    set_param(sim, "expect_skin_readers", "1");
+    topics += ",skin_raw:SkinFrame,ft_raw:Wrench,contact_truth:ContactTruth";
   }
   auto* rec = doc.NewElement("component");
   rec->SetAttribute("name", "recorder");
@@ -410,6 +420,68 @@ TEST(Humanoid, PushFromTheTopic) {
   EXPECT_GE(sim_rejected, 1u);  // the push on no_such_link
   const Upright u = upright(truth);
   EXPECT_EQ(u.off_ground, 0u);
+}
+
+TEST(Humanoid, SpoutMeetsTheBottle) {
+  test::TempDir dir;
+  RunSpec spec;
+  spec.graph = "humanoid_teapot.xml";
+  spec.duration = 6.0;  // the spout move is 3-5 s
+  spec.with_skin = true;
+  const std::string r = run(spec, 55, dir);
+  const auto truth = by_cycle<msg::ContactTruth>(r, "contact_truth");
+  const auto skin = by_cycle<msg::SkinFrame>(r, "skin_raw");
+  const auto ft = by_cycle<msg::Wrench>(r, "ft_raw");
+  ASSERT_GT(truth.size(), 2900u);
+  ASSERT_GT(skin.size(), 2900u);
+  ASSERT_GT(ft.size(), 2900u);
+  // Before the move nothing touches; during it the bottle does.
+  std::uint64_t touching = 0, touching_early = 0, first = 0;
+  double peak = 0.0;
+  for (const auto& [c, t] : truth) {
+    if ((t.mask() & 1u) == 0) continue;
+    if (t.sim_time() < 3.0) ++touching_early;
+    if (touching++ == 0) first = c;
+    peak = std::max(peak, t.normal_force());
+  }
+  // The skin: taxels well above their baseline while touching, against
+  // the same count over the second before the move (false positives only).
+  auto pressed = [](const msg::SkinFrame& f) {
+    int n = 0;
+    for (std::size_t i = 0; i < f.n_taxels(); ++i) n += f.taxels()[i] > 120 ? 1 : 0;
+    return n;
+  };
+  std::uint64_t pressed_contact = 0, pressed_before = 0;
+  double ft_before = 0.0, ft_contact = 0.0;
+  std::uint64_t n_before = 0, n_contact = 0;
+  for (const auto& [c, f] : skin) {
+    const auto t = truth.find(c);
+    const auto w = ft.find(c);
+    if (t == truth.end() || w == ft.end()) continue;
+    const double fmag = std::hypot(w->second.force()[0], w->second.force()[1], w->second.force()[2]);
+    if (f.sim_time() > 2.0 && f.sim_time() < 3.0) {
+      pressed_before += static_cast<std::uint64_t>(pressed(f));
+      ft_before += fmag;
+      ++n_before;
+    }
+    if ((t->second.mask() & 1u) != 0 && t->second.normal_force() > 20.0) {
+      pressed_contact += static_cast<std::uint64_t>(pressed(f));
+      ft_contact = std::max(ft_contact, std::abs(fmag - ft_before / static_cast<double>(std::max<std::uint64_t>(n_before, 1))));
+      ++n_contact;
+    }
+  }
+  std::printf("spout meets the bottle: %llu contact cycles from t = %.3f s, peak normal force %.1f N; pressed "
+              "taxels %.2f per contact cycle (> 20 N) against %.3f before the move; arm F/T change up to %.1f N\n",
+              static_cast<unsigned long long>(touching), static_cast<double>(first) * kDt, peak,
+              static_cast<double>(pressed_contact) / static_cast<double>(std::max<std::uint64_t>(n_contact, 1)),
+              static_cast<double>(pressed_before) / static_cast<double>(std::max<std::uint64_t>(n_before, 1)), ft_contact);
+  EXPECT_EQ(touching_early, 0u);
+  EXPECT_GT(touching, 50u);
+  EXPECT_GT(peak, 20.0);
+  ASSERT_GT(n_contact, 0u);
+  EXPECT_GT(static_cast<double>(pressed_contact) / static_cast<double>(n_contact),
+            10.0 * (static_cast<double>(pressed_before) / static_cast<double>(std::max<std::uint64_t>(n_before, 1))) + 0.5);
+  EXPECT_GT(ft_contact, 10.0);
 }
 
 }  // namespace

@@ -182,9 +182,10 @@ TEST(HumanoidSkin, ElbowOpeningIntoABottleActivatesTheSkinFacingItAndLoadsTheArm
 
 // The default placement (place_beside_atlas_right_arm) is where the
 // teapot's spout move meets the forearm: the 2 s minimum-jerk move from the
-// hanging arm to the spout pose touches the bottle, fires the skin and
-// knocks the bottle over, on its stand outboard of the arm; the arm ends
-// clear of it.
+// hanging arm to the spout pose meets the bottle mid-forearm (inside the
+// skin's rings), fires the skin and knocks the bottle over, in towards the
+// robot; the arm ends clear of it. (Placed 8 cm further out, the wrist end
+// met it, beyond the skin, and only weak tails of the taxels responded.)
 TEST(HumanoidSkin, TheSpoutMoveMeetsTheDefaultPlacedBottleAndKnocksItOver) {
   HumanoidParams p;
   p.obstacle = atlas_obstacle("water_bottle_1l");
@@ -213,10 +214,10 @@ TEST(HumanoidSkin, TheSpoutMoveMeetsTheDefaultPlacedBottleAndKnocksItOver) {
   std::printf("spout move: %d ms in contact, %d with the nearest taxel fired, peak %.0f N, bottle y %.3f -> %.3f\n",
               touching, fired, peak, y0, at.y());
   EXPECT_GT(touching, 20);
-  EXPECT_GT(fired, 10);
+  EXPECT_GT(fired, touching / 2);
   EXPECT_EQ(sensors.contact_truth().mask, 0u) << "the spout pose should end clear of the bottle";
   EXPECT_LT(plant.obstacle_pose().linear()(2, 2), 0.5) << "knocked over";
-  EXPECT_LT(at.y(), -0.78) << "still outboard of the arm";
+  EXPECT_GT(std::abs(at.y() - y0), 0.1) << "knocked off its place";
   EXPECT_GT(plant.base_position().z(), 0.85) << "the robot kept standing";
 }
 
