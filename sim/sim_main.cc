@@ -46,16 +46,46 @@ namespace {
 
 constexpr unsigned kStateDamping = 1u;  // JointState::flags bit
 
-// The arm's side of the loop: what the loop calls on a robot (submit, step,
-// publish, resend, ...), here over ArmHardware and the arm's sensors.
-struct ArmIo {
+// What the loop needs of every robot, over its hardware type `Hw`
+// (ArmHardware, HumanoidHardware): the joint state's writer and the
+// command in force. Each robot's Io adds its own publish() and sensors.
+template <typename Hw>
+struct RobotIo {
   runtime::Node& node;
-  sim::ArmHardware& hw;
+  Hw& hw;
   runtime::AsyncWriter<msg::JointState>& state_out;
   msg::JointState st{};
-  sim::SensorReading rd{};
   std::uint64_t cycle = 0;
   std::uint64_t command_cycle = msg::kNoCommand;  // of the command in force
+  std::int64_t last_publish_ns = 0;               // last write, re-sends included
+  std::int64_t cycle_start_ns = 0;                // first write of this cycle's state
+
+  // Same sample again (same noise): a re-send must not change the data.
+  void resend() {
+    last_publish_ns = monotonic_ns();
+    st.stamp_ns(last_publish_ns);
+    state_out.write(st);
+  }
+  // A valid command becomes the one in force (clamped); false if refused.
+  bool submit(const msg::TorqueCommand& c) {
+    const auto v = hw.submit(c.torque().data(), c.n_joints());
+    if (v == sim::CommandVerdict::kRejectedSize || v == sim::CommandVerdict::kRejectedNonFinite) {
+      return false;
+    }
+    command_cycle = c.cycle();
+    return true;
+  }
+  void step() { hw.step(); }
+  bool damping() const { return hw.damping(); }
+  void trip_watchdog() { hw.trip_watchdog(); }
+  double time() const { return hw.time(); }
+  std::uint64_t steps() const { return hw.steps(); }
+  std::uint64_t clamped() const { return hw.clamped(); }
+};
+
+// The arm's side of the loop: ArmHardware and the arm's sensors.
+struct ArmIo : RobotIo<sim::ArmHardware> {
+  sim::SensorReading rd{};
   sim::SkinModel* skin = nullptr;                 // null: no sensors
   sim::FtSensor* ft = nullptr;
   runtime::AsyncWriter<msg::SkinFrame>* skin_out = nullptr;
@@ -67,8 +97,6 @@ struct ArmIo {
   msg::Wrench wrench{};
   std::array<sim::ContactInfo, 4> contacts{};
   std::uint8_t taxels[sim::SkinModel::kNumTaxels] = {};
-  std::int64_t last_publish_ns = 0;  // last write, re-sends included
-  std::int64_t cycle_start_ns = 0;   // first write of this cycle's state
 
   void publish() {
     hw.read(rd);
@@ -135,27 +163,6 @@ struct ArmIo {
     truth.stamp_ns(monotonic_ns());
     truth_out->write(truth);
   }
-  // Same sample again (same noise): a re-send must not change the data.
-  void resend() {
-    last_publish_ns = monotonic_ns();
-    st.stamp_ns(last_publish_ns);
-    state_out.write(st);
-  }
-  // A valid command becomes the one in force (clamped); false if refused.
-  bool submit(const msg::TorqueCommand& c) {
-    const auto v = hw.submit(c.torque().data(), c.n_joints());
-    if (v == sim::CommandVerdict::kRejectedSize || v == sim::CommandVerdict::kRejectedNonFinite) {
-      return false;
-    }
-    command_cycle = c.cycle();
-    return true;
-  }
-  void step() { hw.step(); }
-  bool damping() const { return hw.damping(); }
-  void trip_watchdog() { hw.trip_watchdog(); }
-  double time() const { return hw.time(); }
-  std::uint64_t steps() const { return hw.steps(); }
-  std::uint64_t clamped() const { return hw.clamped(); }
 };
 
 template <typename Io>
@@ -175,10 +182,7 @@ void sleep_until_ns(std::int64_t t) {
 }
 
 // The humanoid's side of the loop: HumanoidHardware and its topics.
-struct HumanoidIo {
-  runtime::Node& node;
-  sim::HumanoidHardware& hw;
-  runtime::AsyncWriter<msg::JointState>& state_out;
+struct HumanoidIo : RobotIo<sim::HumanoidHardware> {
   runtime::AsyncWriter<msg::FootWrenches>& ft_out;
   runtime::AsyncWriter<msg::HumanoidTruth>& truth_out;
   runtime::Inbox<msg::PushCommand>* push_in = nullptr;  // null: no push topic
@@ -191,16 +195,11 @@ struct HumanoidIo {
   msg::SkinFrame skin_frame{};
   msg::Wrench wrench{};
   msg::ContactTruth contact{};
-  msg::JointState st{};
   msg::FootWrenches ft{};
   msg::HumanoidTruth truth{};
   msg::PushCommand push{};
   Eigen::VectorXd q{}, qd{}, tau{};
-  std::uint64_t cycle = 0;
-  std::uint64_t command_cycle = msg::kNoCommand;
   std::uint64_t pushes_refused = 0;
-  std::int64_t last_publish_ns = 0;
-  std::int64_t cycle_start_ns = 0;
 
   void publish() {
     hw.read(q, qd, tau);
@@ -298,19 +297,6 @@ struct HumanoidIo {
     truth.stamp_ns(monotonic_ns());
     truth_out.write(truth);
   }
-  void resend() {
-    last_publish_ns = monotonic_ns();
-    st.stamp_ns(last_publish_ns);
-    state_out.write(st);
-  }
-  bool submit(const msg::TorqueCommand& c) {
-    const auto v = hw.submit(c.torque().data(), c.n_joints());
-    if (v == sim::CommandVerdict::kRejectedSize || v == sim::CommandVerdict::kRejectedNonFinite) {
-      return false;
-    }
-    command_cycle = c.cycle();
-    return true;
-  }
   // Pushes from the topic start at this step; a bad one is refused, counted
   // and reported, never applied.
   void step() {
@@ -330,11 +316,6 @@ struct HumanoidIo {
     }
     hw.step();
   }
-  bool damping() const { return hw.damping(); }
-  void trip_watchdog() { hw.trip_watchdog(); }
-  double time() const { return hw.time(); }
-  std::uint64_t steps() const { return hw.steps(); }
-  std::uint64_t clamped() const { return hw.clamped(); }
 };
 
 void run_humanoid(runtime::Node& node);
@@ -430,7 +411,7 @@ int main(int argc, char** argv) {
     }
     if (!node.wait_for_peers()) return;
 
-    ArmIo io{node, hw, *state_out};
+    ArmIo io{{node, hw, *state_out}};
     io.skin = skin.get();
     io.ft = ft.get();
     io.skin_out = skin_out.get();
@@ -758,7 +739,7 @@ void run_humanoid(runtime::Node& node) {
     node.require(*arm_ft_out, skin_readers, "writer");
   }
   if (!node.wait_for_peers()) return;
-  HumanoidIo io{node, *hw, *state_out, *ft_out, *truth_out};
+  HumanoidIo io{{node, *hw, *state_out}, *ft_out, *truth_out};
   io.push_in = push_in.get();
   io.arm = arm.get();
   io.skin_out = skin_out.get();

@@ -648,36 +648,41 @@ const HumanoidModel::Vector& HumanoidModel::joint_torques() const { return impl_
 
 // With an obstacle the system's mass centre is not the robot's: leave the
 // obstacle body out. Without one, Simbody's (the plant as before).
+namespace {
+// Mass-weighted mean over the robot's bodies (all but Ground and
+// `obstacle`) of each body's mass-centre location or velocity.
+template <typename Of>
+SimTK::Vec3 robot_mass_weighted(const SimTK::SimbodyMatterSubsystem& matter, const SimTK::State& s,
+                                SimTK::MobilizedBodyIndex obstacle, Of of) {
+  SimTK::Vec3 sum(0);
+  double mass = 0;
+  for (int b = 1; b < matter.getNumBodies(); ++b) {
+    const SimTK::MobilizedBody& mb = matter.getMobilizedBody(SimTK::MobilizedBodyIndex(b));
+    if (mb.getMobilizedBodyIndex() == obstacle) continue;
+    const double mb_mass = mb.getBodyMass(s);
+    sum += mb_mass * of(mb);
+    mass += mb_mass;
+  }
+  return sum / mass;
+}
+}  // namespace
+
 Eigen::Vector3d HumanoidModel::com_position() const {
   const Impl& m = *impl_;
   if (!m.has_obstacle) return to_eigen(m.matter.calcSystemMassCenterLocationInGround(m.state()));
   const SimTK::State& s = m.state();
-  SimTK::Vec3 sum(0);
-  double mass = 0;
-  for (int b = 1; b < m.matter.getNumBodies(); ++b) {
-    const SimTK::MobilizedBody& mb = m.matter.getMobilizedBody(SimTK::MobilizedBodyIndex(b));
-    if (mb.getMobilizedBodyIndex() == m.obstacle_body.getMobilizedBodyIndex()) continue;
-    const double mb_mass = mb.getBodyMass(s);
-    sum += mb_mass * mb.findMassCenterLocationInGround(s);
-    mass += mb_mass;
-  }
-  return to_eigen(sum / mass);
+  return to_eigen(robot_mass_weighted(m.matter, s, m.obstacle_body.getMobilizedBodyIndex(),
+                                      [&s](const SimTK::MobilizedBody& mb) { return mb.findMassCenterLocationInGround(s); }));
 }
 
 Eigen::Vector3d HumanoidModel::com_velocity() const {
   const Impl& m = *impl_;
   if (!m.has_obstacle) return to_eigen(m.matter.calcSystemMassCenterVelocityInGround(m.state()));
   const SimTK::State& s = m.state();
-  SimTK::Vec3 sum(0);
-  double mass = 0;
-  for (int b = 1; b < m.matter.getNumBodies(); ++b) {
-    const SimTK::MobilizedBody& mb = m.matter.getMobilizedBody(SimTK::MobilizedBodyIndex(b));
-    if (mb.getMobilizedBodyIndex() == m.obstacle_body.getMobilizedBodyIndex()) continue;
-    const double mb_mass = mb.getBodyMass(s);
-    sum += mb_mass * mb.findStationVelocityInGround(s, mb.getBodyMassCenterStation(s));
-    mass += mb_mass;
-  }
-  return to_eigen(sum / mass);
+  return to_eigen(robot_mass_weighted(m.matter, s, m.obstacle_body.getMobilizedBodyIndex(),
+                                      [&s](const SimTK::MobilizedBody& mb) {
+                                        return mb.findStationVelocityInGround(s, mb.getBodyMassCenterStation(s));
+                                      }));
 }
 
 bool HumanoidModel::has_obstacle() const { return impl_->has_obstacle; }
