@@ -26,8 +26,8 @@
 ///     the COM is above the measured COP, and the external-force estimate
 ///     h = S τ_J⁰ + J_cᵀ f_c⁰ − g(q⁰) (eq. 14), both from the means over
 ///     the cycles of [estimate_time − estimate_window, estimate_time]
-///     (0.2–0.3 s) while the posture controller holds the robot at rest; 0
-///     and flagged (bit 1) until then.
+///     (2.5–2.8 s by default) while the optimizer holds the robot at rest;
+///     0 and flagged (bit 1) until then.
 ///  4. The measured contact wrenches: each ankle sample moved to its foot's
 ///     contact point (humanoid/foot_wrench.h).
 ///  5. The reference COM: the model's COM at the reference pose on the

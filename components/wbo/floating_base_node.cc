@@ -29,9 +29,10 @@
 ///            (q⁰ the first cycle's pose; f̄ the least-norm contact wrenches
 ///            that carry the robot's weight: the static holding torque), to
 ///            the optimizer's τ_J.
-/// The blend starts `blend_start` s (0.5) after the first cycle, once the
-/// ID model has estimated h and the COM offset; eq. (16)'s initial foot
-/// COPs are the ones measured then, and eq. (17)'s integral starts there.
+/// The blend starts `blend_start` s (0 by default) after the first cycle;
+/// eq. (16)'s initial foot COPs are the ones measured then, and eq. (17)'s
+/// integral starts there. (The ID model's h and COM offset come later, at
+/// rest under the optimizer: humanoid_id_main.cc.)
 ///
 /// A failed solve (singular J_c, non-finite input, infeasible QP) sends the
 /// PD posture command instead, counted as rejected and flagged in
@@ -87,8 +88,7 @@ void run_floating_base(runtime::Node& node) {
   wo.k_i = p.get_double("k_i", 10.0, 0.0, 1e6);
   wo.mass_diagonal_scale = 1.0;  // the ID model process scales M (IV-B)
   const double blend_time = p.get_double("blend_time", 2.0, 1e-3, 60.0);
-  // The posture controller alone until then: the ID model estimates h and
-  // the COM offset over its first 0.3 s.
+  // The posture controller alone until then.
   const double blend_start = p.get_double("blend_start", 0.0, 0.0, 60.0);
   // The posture PD per joint from its own inertia M_jj at the first cycle:
   // K_P = M_jj ω², K_D = 2 ζ ω M_jj — one bandwidth for every joint, so a
