@@ -185,5 +185,123 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_reader>
+    <!-- The output of a swappable slot (graph attribute `slot`) and its
+         readers: skinwbc_control with EXCLUSIVE ownership, so of the writers
+         that write, only the strongest live one is delivered (a live swap's
+         replacement has the greater strength; a standby the lesser), and a
+         deadline: Fast DDS 2.9.1's automatic liveliness does not notice a
+         SIGKILLed writer, a missed deadline does, and ownership then passes
+         to the next strongest writer that writes. 20 ms: twenty cycles at
+         1 kHz. The writer's strength is set per component from the graph. -->
+    <data_writer profile_name="skinwbc_control_exclusive">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>64</depth>
+        </historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time>
+            <sec>0</sec>
+            <nanosec>1000000</nanosec>
+          </max_blocking_time>
+        </reliability>
+        <durability>
+          <kind>VOLATILE</kind>
+        </durability>
+        <ownership>
+          <kind>EXCLUSIVE</kind>
+        </ownership>
+        <deadline>
+          <period>
+            <sec>0</sec>
+            <nanosec>20000000</nanosec>
+          </period>
+        </deadline>
+        <publishMode>
+          <kind>SYNCHRONOUS</kind>
+        </publishMode>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="skinwbc_control_exclusive">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>64</depth>
+        </historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+        </reliability>
+        <durability>
+          <kind>VOLATILE</kind>
+        </durability>
+        <ownership>
+          <kind>EXCLUSIVE</kind>
+        </ownership>
+        <deadline>
+          <period>
+            <sec>0</sec>
+            <nanosec>20000000</nanosec>
+          </period>
+        </deadline>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- Graph events, swap orders and commands to a supervisor: reliable and
+         transient local with a deep history, so `skinwbc status` started at
+         any time sees the whole recent log, and a component that starts
+         after a swap order was sent still receives it. -->
+    <data_writer profile_name="skinwbc_events">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>256</depth>
+        </historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+        </reliability>
+        <durability>
+          <kind>TRANSIENT_LOCAL</kind>
+        </durability>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="skinwbc_events">
+      <topic>
+        <historyQos>
+          <kind>KEEP_LAST</kind>
+          <depth>256</depth>
+        </historyQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+        </reliability>
+        <durability>
+          <kind>TRANSIENT_LOCAL</kind>
+        </durability>
+        <data_sharing>
+          <kind>OFF</kind>
+        </data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+    </data_reader>
   </profiles>
 </dds>

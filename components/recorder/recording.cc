@@ -298,10 +298,14 @@ TypeLayout build(TypeTag<msg::ComponentStatus>) {
   SKREC_FIELD(latency_us_p99);
   SKREC_FIELD(latency_us_max);
   SKREC_FIELD(flags_changed_ns);
+  SKREC_FIELD(shadow_cycles);
+  SKREC_FIELD(takeover_cycle);
+  SKREC_FIELD(shadow_diff_max);
+  SKREC_FIELD(shadow_diff_rms);
   SKREC_FIELD(pid);
   SKREC_FIELD(state);
   SKREC_FIELD(flags);
-  SKREC_FIELD(reserved);
+  SKREC_FIELD(swap_role);
   SKREC_TEXT(name);
   return b.finish(false, "");  // periodic, from every node
 }
@@ -412,6 +416,41 @@ TypeLayout build(TypeTag<msg::ContactForces>) {
   SKREC_FIELD(n_contacts);
   SKREC_FIELD(flags);
   return b.finish(true, "");
+}
+
+TypeLayout build(TypeTag<msg::SwapCommand>) {
+  LayoutBuilder<msg::SwapCommand> b("SwapCommand");
+  SKREC_HEAD();
+  SKREC_FIELD(takeover_cycle);
+  SKREC_FIELD(order);
+  SKREC_FIELD(action);
+  SKREC_TEXT(target);
+  SKREC_TEXT(slot);
+  return b.finish(false, "");  // per swap
+}
+
+TypeLayout build(TypeTag<msg::GraphEvent>) {
+  LayoutBuilder<msg::GraphEvent> b("GraphEvent");
+  SKREC_HEAD();
+  SKREC_FIELD(serial);
+  SKREC_FIELD(kind);
+  SKREC_FIELD(pid);
+  SKREC_FIELD(detail);
+  SKREC_FIELD(reply_to);
+  SKREC_FIELD(reserved);
+  SKREC_TEXT(subject);
+  SKREC_TEXT(text);
+  return b.finish(false, "");  // per event
+}
+
+TypeLayout build(TypeTag<msg::GraphCommand>) {
+  LayoutBuilder<msg::GraphCommand> b("GraphCommand");
+  SKREC_HEAD();
+  SKREC_FIELD(serial);
+  SKREC_FIELD(verb);
+  SKREC_TEXT(target);
+  SKREC_TEXT(argument);
+  return b.finish(false, "");  // per request
 }
 
 #undef SKREC_HEAD
@@ -612,6 +651,9 @@ SKINWBC_RECORDING_LAYOUT(PushCommand);
 SKINWBC_RECORDING_LAYOUT(DynamicsTerms);
 SKINWBC_RECORDING_LAYOUT(BalanceCommand);
 SKINWBC_RECORDING_LAYOUT(ContactForces);
+SKINWBC_RECORDING_LAYOUT(SwapCommand);
+SKINWBC_RECORDING_LAYOUT(GraphEvent);
+SKINWBC_RECORDING_LAYOUT(GraphCommand);
 #undef SKINWBC_RECORDING_LAYOUT
 
 const TypeLayout* find_layout(const std::string& type_name) {

@@ -146,6 +146,9 @@ SKINWBC_RECORDING_LAYOUT(PushCommand);
 SKINWBC_RECORDING_LAYOUT(DynamicsTerms);
 SKINWBC_RECORDING_LAYOUT(BalanceCommand);
 SKINWBC_RECORDING_LAYOUT(ContactForces);
+SKINWBC_RECORDING_LAYOUT(SwapCommand);
+SKINWBC_RECORDING_LAYOUT(GraphEvent);
+SKINWBC_RECORDING_LAYOUT(GraphCommand);
 #undef SKINWBC_RECORDING_LAYOUT
 
 template <typename T>
@@ -176,6 +179,9 @@ void for_each_type(F&& f) {
   f(TypeTag<msg::DynamicsTerms>{});
   f(TypeTag<msg::BalanceCommand>{});
   f(TypeTag<msg::ContactForces>{});
+  f(TypeTag<msg::SwapCommand>{});
+  f(TypeTag<msg::GraphEvent>{});
+  f(TypeTag<msg::GraphCommand>{});
 }
 
 /// The layout named `type_name`, nullptr if it is not a known type.

@@ -10,6 +10,7 @@ namespace skinwbc::msg {
 inline constexpr unsigned kMaxJoints = SKINWBC_MAX_JOINTS;
 inline constexpr unsigned kMaxTaxels = SKINWBC_MAX_TAXELS;
 inline constexpr unsigned kNameLength = SKINWBC_NAME_LENGTH;
+inline constexpr unsigned kTextLength = SKINWBC_TEXT_LENGTH;
 inline constexpr unsigned long long kNoCommand = SKINWBC_NO_COMMAND;
 inline constexpr unsigned kSkinCalibrating = 1u;  // SkinActivation::flags
 inline constexpr unsigned kWrenchTaring = 1u;     // Wrench::flags (F/T reader output)
@@ -25,34 +26,49 @@ namespace skinwbc::runtime {
 template <typename T>
 struct MsgTraits;
 
+// Every topic type, once: the traits below and the list of type names a
+// graph file may name in <input type=".."/> / <output type=".."/> are both
+// made from it, so a type added to the IDL and here is known to both.
+#define SKINWBC_MSG_TYPES(X) \
+  X(JointState)              \
+  X(TorqueCommand)           \
+  X(ReferenceSample)         \
+  X(SkinFrame)               \
+  X(Wrench)                  \
+  X(ComponentStatus)         \
+  X(TrackingReport)          \
+  X(SkinActivation)          \
+  X(ExpertActivation)        \
+  X(ContactTorque)           \
+  X(JointTorques)            \
+  X(ControlTerms)            \
+  X(ContactTruth)            \
+  X(HumanoidTruth)           \
+  X(FootWrenches)            \
+  X(PushCommand)             \
+  X(DynamicsTerms)           \
+  X(BalanceCommand)          \
+  X(ContactForces)           \
+  X(SwapCommand)             \
+  X(GraphEvent)              \
+  X(GraphCommand)
+
 #define SKINWBC_MSG_TRAITS(T)                  \
   template <>                                  \
   struct MsgTraits<msg::T> {                   \
     using PubSubType = msg::T##PubSubType;     \
     static constexpr const char* kName = #T;   \
-  }
+  };
 
-SKINWBC_MSG_TRAITS(JointState);
-SKINWBC_MSG_TRAITS(TorqueCommand);
-SKINWBC_MSG_TRAITS(ReferenceSample);
-SKINWBC_MSG_TRAITS(SkinFrame);
-SKINWBC_MSG_TRAITS(Wrench);
-SKINWBC_MSG_TRAITS(ComponentStatus);
-SKINWBC_MSG_TRAITS(TrackingReport);
-SKINWBC_MSG_TRAITS(SkinActivation);
-SKINWBC_MSG_TRAITS(ExpertActivation);
-SKINWBC_MSG_TRAITS(ContactTorque);
-SKINWBC_MSG_TRAITS(JointTorques);
-SKINWBC_MSG_TRAITS(ControlTerms);
-SKINWBC_MSG_TRAITS(ContactTruth);
-SKINWBC_MSG_TRAITS(HumanoidTruth);
-SKINWBC_MSG_TRAITS(FootWrenches);
-SKINWBC_MSG_TRAITS(PushCommand);
-SKINWBC_MSG_TRAITS(DynamicsTerms);
-SKINWBC_MSG_TRAITS(BalanceCommand);
-SKINWBC_MSG_TRAITS(ContactForces);
+SKINWBC_MSG_TYPES(SKINWBC_MSG_TRAITS)
 
 #undef SKINWBC_MSG_TRAITS
+
+/// The names of every MsgTraits type (MsgTraits<T>::kName), for checking the
+/// types a graph file names.
+#define SKINWBC_MSG_NAME(T) #T,
+inline constexpr const char* kMsgTypeNames[] = {SKINWBC_MSG_TYPES(SKINWBC_MSG_NAME)};
+#undef SKINWBC_MSG_NAME
 
 /// Lifecycle states carried by ComponentStatus::state.
 enum class LifecycleState : unsigned {
@@ -70,12 +86,18 @@ namespace status_flags {
 inline constexpr unsigned kDamping = 1u << 0;         // sim: watchdog tripped, joints damped
 inline constexpr unsigned kWaitingCommand = 1u << 1;  // sim: no first command yet
 inline constexpr unsigned kRealTime = 1u << 2;        // component runs on the wall clock
+inline constexpr unsigned kDegraded = 1u << 3;        // a consumer runs without an input (runtime/peer_health.h)
 }  // namespace status_flags
 
 /// QoS profile names defined in deploy/fastdds_profile.xml.
 namespace qos {
 inline constexpr const char* kControl = "skinwbc_control";  // per-cycle loop data
 inline constexpr const char* kStatus = "skinwbc_status";    // status and reports
+// Per-cycle data of a swappable slot's output: kControl plus EXCLUSIVE
+// ownership (the strongest live writer wins) and a deadline, so a standby
+// or a replacement takes over when the owner stops writing.
+inline constexpr const char* kControlExclusive = "skinwbc_control_exclusive";
+inline constexpr const char* kEvents = "skinwbc_events";    // graph events, swap orders, commands
 }  // namespace qos
 
 }  // namespace skinwbc::runtime

@@ -16,7 +16,8 @@ using AllTypes = ::testing::Types<msg::JointState, msg::TorqueCommand, msg::Refe
                                   msg::ExpertActivation, msg::ContactTorque,
                                   msg::JointTorques, msg::ControlTerms, msg::ContactTruth,
                                   msg::HumanoidTruth, msg::FootWrenches, msg::PushCommand,
-                                  msg::DynamicsTerms, msg::BalanceCommand, msg::ContactForces>;
+                                  msg::DynamicsTerms, msg::BalanceCommand, msg::ContactForces,
+                                  msg::SwapCommand, msg::GraphEvent, msg::GraphCommand>;
 TYPED_TEST_SUITE(IdlLayout, AllTypes);
 
 TYPED_TEST(IdlLayout, SizeofEqualsMaxCdrSize) {

@@ -461,6 +461,6 @@ TEST_F(RecordingTest, CsvHasFieldNamesWithArraysCutToTheirCount) {
   RecordingReader rst(path("status.skrec"));
   std::ostringstream st_csv;
   write_csv(rst, st_csv);
-  EXPECT_NE(st_csv.str().find(",reserved,name\n"), std::string::npos) << st_csv.str();
+  EXPECT_NE(st_csv.str().find(",swap_role,name\n"), std::string::npos) << st_csv.str();
   EXPECT_EQ(st_csv.str().substr(st_csv.str().size() - 5), ",wbo\n");
 }
