@@ -17,7 +17,12 @@
   The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).
 -->
 <graph name="arm_calandra" domain="21">
-  <component name="sim" executable="skinwbc_sim">
+  <component name="sim" executable="skinwbc_sim" rate="1000">
+    <input topic="torque_command" type="TorqueCommand"/>
+    <output topic="joint_state" type="JointState"/>
+    <output topic="skin_raw" type="SkinFrame"/>
+    <output topic="ft_raw" type="Wrench"/>
+    <output topic="contact_truth" type="ContactTruth"/>
     <param name="robot" value="icub_arm"/>
     <param name="mode" value="lockstep"/>
     <param name="dt" value="0.001"/>
@@ -33,6 +38,8 @@
   </component>
 
   <component name="trajectory" executable="skinwbc_trajectory_source">
+    <input topic="joint_state" type="JointState"/>
+    <output topic="reference" type="ReferenceSample"/>
     <param name="n_joints" value="4"/>
     <!-- rad; centre = the sim's initial posture -->
     <param name="center" value="-0.5235988 0.5235988 0.0 0.7853982"/>
@@ -43,6 +50,13 @@
   </component>
 
   <component name="wbo" executable="skinwbc_wbo">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <input topic="tau_id" type="JointTorques"/>
+    <input topic="tau_cm" type="ContactTorque"/>
+    <output topic="torque_command" type="TorqueCommand"/>
+    <output topic="tracking" type="TrackingReport"/>
+    <output topic="control_terms" type="ControlTerms"/>
     <param name="mode" value="pd_id_cm"/>
     <param name="n_experts" value="1"/>
     <param name="sync" value="lockstep"/>
@@ -55,20 +69,30 @@
   </component>
 
   <!-- The robot's CAD is 20 % off in every mass and inertia, as real ones are. -->
-  <component name="id_model" executable="skinwbc_id_model">
+  <component name="id_model" executable="skinwbc_id_model" slot="id_model" strength="10">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="tau_id" type="JointTorques"/>
     <param name="model" value="rigid_body"/>
     <param name="mass_scale" value="1.2"/>
   </component>
 
   <component name="skin_reader" executable="skinwbc_skin_reader">
+    <input topic="skin_raw" type="SkinFrame"/>
+    <output topic="skin" type="SkinActivation"/>
     <param name="n_taxels" value="384"/>
   </component>
 
   <component name="ft_reader" executable="skinwbc_ft_reader">
+    <input topic="ft_raw" type="Wrench"/>
+    <output topic="ft" type="Wrench"/>
     <param name="cutoff" value="30"/>
   </component>
 
-  <component name="gating" executable="skinwbc_gating_classifier">
+  <component name="gating" executable="skinwbc_gating_classifier" slot="gating" strength="10">
+    <input topic="skin" type="SkinActivation"/>
+    <input topic="ft" type="Wrench"/>
+    <output topic="experts" type="ExpertActivation"/>
     <param name="mode" value="threshold"/>
     <param name="n_regions" value="1"/>
     <param name="n_experts" value="1"/>
@@ -80,7 +104,11 @@
     <param name="expect_readers" value="1"/>
   </component>
 
-  <component name="expert0" executable="skinwbc_gp_expert">
+  <component name="expert0" executable="skinwbc_gp_expert" slot="expert0" strength="10">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="ft" type="Wrench"/>
+    <input topic="experts" type="ExpertActivation"/>
+    <output topic="tau_cm" type="ContactTorque"/>
     <param name="expert_id" value="0"/>
     <param name="input" value="q_force"/>
     <param name="model" value="contact_model.gp"/>

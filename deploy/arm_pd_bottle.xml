@@ -12,7 +12,12 @@
   The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).
 -->
 <graph name="arm_pd_bottle" domain="19">
-  <component name="sim" executable="skinwbc_sim">
+  <component name="sim" executable="skinwbc_sim" rate="1000">
+    <input topic="torque_command" type="TorqueCommand"/>
+    <output topic="joint_state" type="JointState"/>
+    <output topic="skin_raw" type="SkinFrame"/>
+    <output topic="ft_raw" type="Wrench"/>
+    <output topic="contact_truth" type="ContactTruth"/>
     <param name="robot" value="icub_arm"/>
     <param name="mode" value="lockstep"/>
     <param name="dt" value="0.001"/>
@@ -27,6 +32,8 @@
   </component>
 
   <component name="trajectory" executable="skinwbc_trajectory_source">
+    <input topic="joint_state" type="JointState"/>
+    <output topic="reference" type="ReferenceSample"/>
     <param name="n_joints" value="4"/>
     <!-- rad; centre = the sim's initial posture -->
     <param name="center" value="-0.5235988 0.5235988 0.0 0.7853982"/>
@@ -37,6 +44,11 @@
   </component>
 
   <component name="wbo" executable="skinwbc_wbo">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="torque_command" type="TorqueCommand"/>
+    <output topic="tracking" type="TrackingReport"/>
+    <output topic="control_terms" type="ControlTerms"/>
     <param name="mode" value="pd"/>
     <param name="sync" value="lockstep"/>
     <param name="n_joints" value="4"/>
@@ -48,14 +60,21 @@
   </component>
 
   <component name="skin_reader" executable="skinwbc_skin_reader">
+    <input topic="skin_raw" type="SkinFrame"/>
+    <output topic="skin" type="SkinActivation"/>
     <param name="n_taxels" value="384"/>
   </component>
 
   <component name="ft_reader" executable="skinwbc_ft_reader">
+    <input topic="ft_raw" type="Wrench"/>
+    <output topic="ft" type="Wrench"/>
     <param name="cutoff" value="30"/>
   </component>
 
-  <component name="gating" executable="skinwbc_gating_classifier">
+  <component name="gating" executable="skinwbc_gating_classifier" slot="gating" strength="10">
+    <input topic="skin" type="SkinActivation"/>
+    <input topic="ft" type="Wrench"/>
+    <output topic="experts" type="ExpertActivation"/>
     <param name="mode" value="threshold"/>
     <param name="n_regions" value="1"/>
     <param name="n_experts" value="1"/>

@@ -11,7 +11,9 @@
   The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).
 -->
 <graph name="arm_pd_id" domain="20">
-  <component name="sim" executable="skinwbc_sim">
+  <component name="sim" executable="skinwbc_sim" rate="1000">
+    <input topic="torque_command" type="TorqueCommand"/>
+    <output topic="joint_state" type="JointState"/>
     <param name="robot" value="icub_arm"/>
     <param name="mode" value="lockstep"/>
     <param name="dt" value="0.001"/>
@@ -22,6 +24,8 @@
   </component>
 
   <component name="trajectory" executable="skinwbc_trajectory_source">
+    <input topic="joint_state" type="JointState"/>
+    <output topic="reference" type="ReferenceSample"/>
     <param name="n_joints" value="4"/>
     <!-- rad; centre = the sim's initial posture -->
     <param name="center" value="-0.5235988 0.5235988 0.0 0.7853982"/>
@@ -32,6 +36,12 @@
   </component>
 
   <component name="wbo" executable="skinwbc_wbo">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <input topic="tau_id" type="JointTorques"/>
+    <output topic="torque_command" type="TorqueCommand"/>
+    <output topic="tracking" type="TrackingReport"/>
+    <output topic="control_terms" type="ControlTerms"/>
     <param name="mode" value="pd_id"/>
     <param name="sync" value="lockstep"/>
     <param name="n_joints" value="4"/>
@@ -42,7 +52,10 @@
     <param name="report_every" value="500"/>
   </component>
 
-  <component name="id_model" executable="skinwbc_id_model">
+  <component name="id_model" executable="skinwbc_id_model" slot="id_model" strength="10">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="tau_id" type="JointTorques"/>
     <param name="model" value="rigid_body"/>
     <param name="mass_scale" value="1.2"/>
   </component>

@@ -12,7 +12,9 @@
   The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).
 -->
 <graph name="arm_pd_realtime" domain="18">
-  <component name="sim" executable="skinwbc_sim">
+  <component name="sim" executable="skinwbc_sim" rate="1000">
+    <input topic="torque_command" type="TorqueCommand"/>
+    <output topic="joint_state" type="JointState"/>
     <param name="robot" value="icub_arm"/>
     <param name="mode" value="realtime"/>
     <param name="rt_priority" value="60"/>
@@ -25,6 +27,8 @@
   </component>
 
   <component name="trajectory" executable="skinwbc_trajectory_source">
+    <input topic="joint_state" type="JointState"/>
+    <output topic="reference" type="ReferenceSample"/>
     <param name="n_joints" value="4"/>
     <!-- rad; centre = the sim's initial posture -->
     <param name="center" value="-0.5235988 0.5235988 0.0 0.7853982"/>
@@ -37,6 +41,11 @@
   </component>
 
   <component name="wbo" executable="skinwbc_wbo">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="torque_command" type="TorqueCommand"/>
+    <output topic="tracking" type="TrackingReport"/>
+    <output topic="control_terms" type="ControlTerms"/>
     <param name="mode" value="pd"/>
     <param name="sync" value="latest"/>
     <param name="rt_priority" value="55"/>

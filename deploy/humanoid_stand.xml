@@ -15,12 +15,21 @@
   back_bkz,back_bky,back_bkx,l_arm_shz,l_arm_shx,l_arm_ely,l_arm_elx,l_arm_wry,l_arm_wrx,neck_ry,r_arm_shz,r_arm_shx,r_arm_ely,r_arm_elx,r_arm_wry,r_arm_wrx,l_leg_hpz,l_leg_hpx,l_leg_hpy,l_leg_kny,l_leg_aky,l_leg_akx,r_leg_hpz,r_leg_hpx,r_leg_hpy,r_leg_kny,r_leg_aky,r_leg_akx
 -->
 <graph name="humanoid_stand" domain="23">
-  <component name="sim" executable="skinwbc_sim">
+  <component name="sim" executable="skinwbc_sim" rate="500">
+    <input topic="torque_command" type="TorqueCommand"/>
+    <input topic="push" type="PushCommand" optional="true"/>
+    <output topic="joint_state" type="JointState"/>
+    <output topic="foot_ft" type="FootWrenches"/>
+    <output topic="humanoid_truth" type="HumanoidTruth"/>
     <param name="robot" value="atlas"/>
     <param name="mode" value="lockstep"/>
     <param name="dt" value="0.002"/>
     <param name="duration" value="10"/>
     <param name="seed" value="1"/>
+    <!-- lock-step: the sim's time stands still while it waits for a command,
+         so waiting costs the robot nothing; 10 s lets a restarted optimizer
+         (about 2 s to serve) rejoin before the watchdog damps the joints -->
+    <param name="lockstep_wait_timeout" value="10"/>
     <param name="watchdog_timeout" value="0.05"/>
     <!-- joint_state readers: trajectory, humanoid_id; foot_ft: humanoid_id -->
     <param name="expect_readers" value="2"/>
@@ -28,6 +37,8 @@
   </component>
 
   <component name="trajectory" executable="skinwbc_trajectory_source">
+    <input topic="joint_state" type="JointState"/>
+    <output topic="reference" type="ReferenceSample"/>
     <param name="source" value="motion"/>
     <param name="motion_file" value="motions/stand.motion"/>
     <param name="joint_names" value="back_bkz,back_bky,back_bkx,l_arm_shz,l_arm_shx,l_arm_ely,l_arm_elx,l_arm_wry,l_arm_wrx,neck_ry,r_arm_shz,r_arm_shx,r_arm_ely,r_arm_elx,r_arm_wry,r_arm_wrx,l_leg_hpz,l_leg_hpx,l_leg_hpy,l_leg_kny,l_leg_aky,l_leg_akx,r_leg_hpz,r_leg_hpx,r_leg_hpy,r_leg_kny,r_leg_aky,r_leg_akx"/>
@@ -36,18 +47,31 @@
 
   <!-- The model's CAD is the URDF; mass_scale / mass_matrix_scale make it wrong or compensate (IV-B). -->
   <component name="humanoid_id" executable="skinwbc_humanoid_id">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="foot_ft" type="FootWrenches"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="dynamics" type="DynamicsTerms"/>
     <param name="mass_scale" value="1.0"/>
     <param name="mass_matrix_scale" value="1.0"/>
     <!-- dynamics readers: balance, wbo -->
     <param name="expect_readers" value="2"/>
   </component>
 
-  <component name="balance" executable="skinwbc_balance">
+  <component name="balance" executable="skinwbc_balance" slot="balance" strength="10">
+    <input topic="dynamics" type="DynamicsTerms"/>
+    <output topic="balance" type="BalanceCommand"/>
     <param name="design" value="pole_placement"/>
     <param name="dt" value="0.002"/>
   </component>
 
   <component name="wbo" executable="skinwbc_wbo">
+    <!-- read only to hold the posture while the dynamics are missing (docs/SUPERVISION.md) -->
+    <input topic="joint_state" type="JointState" optional="true"/>
+    <input topic="dynamics" type="DynamicsTerms"/>
+    <input topic="balance" type="BalanceCommand"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="torque_command" type="TorqueCommand"/>
+    <output topic="contact_forces" type="ContactForces"/>
     <param name="mode" value="floating_base"/>
     <param name="n_joints" value="28"/>
     <param name="solver" value="analytic"/>

@@ -14,6 +14,7 @@ packages=(
   procps iproute2                             # pgrep in tests; netns for multi-host tests
   python3-sklearn                             # GP benchmark peer
   python3-cvxopt                              # independent QP solver the humanoid's QP is checked against
+  graphviz                                    # `dot -Tsvg` for `skinwbc graph --svg`
 )
 
 missing=()

@@ -118,20 +118,27 @@ void write_run_graph(const Options& o, const RunSpec& run, const std::string& pa
   if (with_id) {
     set_param(id, "model", run.id_model);
     if (run.id_model == "gp") {
-      // mass_scale belongs to the rigid-body model only
-      for (auto* p = id->FirstChildElement("param"); p != nullptr;) {
-        auto* next = p->NextSiblingElement("param");
-        const char* n = p->Attribute("name");
-        if (n != nullptr && std::string(n) == "mass_scale") id->DeleteChild(p);
-        p = next;
-      }
+      launcher::remove_param(id, "mass_scale");  // the rigid-body model's only
       set_param(id, "model_file", run.id_model_file);
     }
   } else {
-    graph->DeleteChild(id);
+    // The wbo's mode no longer reads tau_id: its wiring says so too.
+    launcher::remove_input(wbo, "tau_id");
+    launcher::drop_component(graph, "id_model");
   }
   if (with_cm) {
     set_param(expert0, "model", run.cm_models.at(0));
+    if (o.experts > 1) {
+      // Several experts publish tau_cm side by side (ContactTorque::expert_id
+      // tells them apart): a shared output, not alternatives of one slot, so
+      // no slot and no exclusive ownership, which would let one through.
+      expert0->DeleteAttribute("slot");
+      expert0->DeleteAttribute("strength");
+      for (auto* out = expert0->FirstChildElement("output"); out != nullptr;
+           out = out->NextSiblingElement("output")) {
+        out->SetAttribute("shared", "true");
+      }
+    }
     for (int e = 1; e < o.experts; ++e) {
       auto* copy = expert0->DeepClone(&doc)->ToElement();
       copy->SetAttribute("name", ("expert" + std::to_string(e)).c_str());
@@ -140,7 +147,8 @@ void write_run_graph(const Options& o, const RunSpec& run, const std::string& pa
       graph->InsertEndChild(copy);
     }
   } else {
-    graph->DeleteChild(expert0);
+    launcher::remove_input(wbo, "tau_cm");
+    launcher::drop_component(graph, "expert0");
   }
   if (doc.SaveFile(path.c_str()) != tinyxml2::XML_SUCCESS) {
     throw std::runtime_error("cannot write graph '" + path + "'");

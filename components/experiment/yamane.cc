@@ -89,12 +89,7 @@ Recorded run_graph(const YamaneOptions& o, const Run& run) {
     put(sim, "expect_readers", std::to_string(std::stoi(param_of(sim, "expect_readers")) + 1));
   }
   const std::string rec_dir = o.out + "/runs/" + run.tag;
-  auto* rec = doc.NewElement("component");
-  rec->SetAttribute("name", "recorder");
-  rec->SetAttribute("executable", "skinwbc_record");
-  g->InsertFirstChild(rec);
-  put(rec, "out", rec_dir);
-  put(rec, "topics", topics);
+  auto* rec = launcher::add_recorder(g, "recorder", rec_dir, topics);
   put(rec, "overwrite", "true");  // a re-run of the experiment replaces its recordings
   const std::string graph_path = o.out + "/graphs/" + run.tag + ".xml";
   if (doc.SaveFile(graph_path.c_str()) != tinyxml2::XML_SUCCESS) {

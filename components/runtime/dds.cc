@@ -2,6 +2,7 @@
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 
 #include <cstdlib>
 #include <fstream>
@@ -65,6 +66,68 @@ Participant::~Participant() {
     participant_->delete_contained_entities();
     dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
   }
+}
+
+namespace {
+std::mutex& process_wiring_mutex() {
+  static std::mutex mu;
+  return mu;
+}
+WiringPolicy& process_wiring() {
+  static WiringPolicy policy;
+  return policy;
+}
+}  // namespace
+
+void set_process_wiring(WiringPolicy policy) {
+  std::lock_guard<std::mutex> lock(process_wiring_mutex());
+  process_wiring() = std::move(policy);
+}
+
+EndpointChoice Participant::wire(const std::string& topic, const char* type, PortDirection dir,
+                                 const char* profile) const {
+  if (wiring_) return wiring_(topic, type, dir, profile);
+  WiringPolicy fallback;
+  {
+    std::lock_guard<std::mutex> lock(process_wiring_mutex());
+    fallback = process_wiring();
+  }
+  if (fallback) return fallback(topic, type, dir, profile);
+  return EndpointChoice{profile, -1};
+}
+
+dds::DataWriter* create_writer(Participant& p, dds::Topic* topic, const EndpointChoice& choice,
+                               const std::string& topic_name) {
+  dds::DataWriter* w = nullptr;
+  if (choice.strength < 0) {
+    w = p.publisher()->create_datawriter_with_profile(topic, choice.profile);
+  } else {
+    // The strength is the component's (its graph's strength="N"), not the
+    // profile's: take the profile's QoS and set it.
+    dds::DataWriterQos qos;
+    if (p.publisher()->get_datawriter_qos_from_profile(choice.profile, qos) !=
+        ReturnCode_t::RETCODE_OK) {
+      throw DdsError("cannot create writer on '" + topic_name + "': no writer profile '" +
+                     choice.profile + "' in the DDS profile file");
+    }
+    qos.ownership_strength().value = static_cast<uint32_t>(choice.strength);
+    w = p.publisher()->create_datawriter(topic, qos);
+  }
+  if (w == nullptr) {
+    throw DdsError("cannot create writer on '" + topic_name + "' with profile '" +
+                   choice.profile + "' (is it in the DDS profile file?)");
+  }
+  return w;
+}
+
+dds::DataReader* create_reader(Participant& p, dds::Topic* topic, const EndpointChoice& choice,
+                               const std::string& topic_name) {
+  dds::DataReader* r = p.subscriber()->create_datareader_with_profile(topic, choice.profile);
+  if (r == nullptr) {
+    throw DdsError("cannot create reader on '" + topic_name + "' with profile '" +
+                   choice.profile + "' (is it in the DDS profile file?)");
+  }
+  return r;
 }
 
 bool wait_for_matches(dds::Entity* entity, const std::function<int()>& matched, int count,

@@ -19,6 +19,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <map>
@@ -41,6 +42,34 @@ class DdsError : public std::runtime_error {
 /// source tree's deploy/ folder this build was configured from.
 std::string default_profile_path();
 
+enum class PortDirection { kRead, kWrite };
+
+/// What an endpoint is created with once the graph had its say.
+struct EndpointChoice {
+  std::string profile;  // the QoS profile to use
+  int strength = -1;    // writers: ownership strength to set; < 0: the profile's
+};
+
+/// Decides, for every reader and writer a participant creates, the QoS it
+/// gets and whether it may exist at all: a component may only read and
+/// write what its graph declares (runtime::wiring_for in node.h). Called
+/// with the topic, its type name (MsgTraits<T>::kName), the direction and
+/// the profile the code asked for; throws ConfigError to refuse.
+using WiringPolicy = std::function<EndpointChoice(const std::string& topic, const char* type,
+                                                  PortDirection dir, const char* profile)>;
+
+/// The policy of participants that have none of their own (the launcher's,
+/// a test's, an experiment's): set from the graph they run so that their
+/// readers of a slot's exclusive topics match (runtime::use_graph_qos).
+/// Empty: every endpoint gets the profile it asked for.
+void set_process_wiring(WiringPolicy policy);
+
+struct GraphSpec;
+/// Let every participant of this process without a policy of its own use
+/// `graph`'s QoS choices: set_process_wiring(wiring_for(graph, nullptr))
+/// (node.h). What the launcher does for the graph it runs.
+void use_graph_qos(const GraphSpec& graph);
+
 class Participant {
  public:
   /// Loads `profile_path` (once per process) and creates a participant on
@@ -52,6 +81,13 @@ class Participant {
 
   const std::string& name() const { return name_; }
   int domain() const { return domain_; }
+
+  /// Install the wiring policy every later reader and writer goes through.
+  void set_wiring(WiringPolicy policy) { wiring_ = std::move(policy); }
+  /// What an endpoint on `topic` gets: this participant's policy, else the
+  /// process's, else `profile` unchanged.
+  EndpointChoice wire(const std::string& topic, const char* type, PortDirection dir,
+                      const char* profile) const;
   dds::DomainParticipant* get() { return participant_; }
   dds::Publisher* publisher() { return publisher_; }
   dds::Subscriber* subscriber() { return subscriber_; }
@@ -81,7 +117,16 @@ class Participant {
   dds::Publisher* publisher_ = nullptr;
   dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, dds::Topic*> topics_;
+  WiringPolicy wiring_;
 };
+
+/// Create a DataWriter from `choice` (its profile, and its ownership
+/// strength if set); throws DdsError if Fast DDS refuses.
+dds::DataWriter* create_writer(Participant& p, dds::Topic* topic, const EndpointChoice& choice,
+                               const std::string& topic_name);
+/// Create a DataReader from `choice.profile`; throws DdsError if refused.
+dds::DataReader* create_reader(Participant& p, dds::Topic* topic, const EndpointChoice& choice,
+                               const std::string& topic_name);
 
 using Clock = std::chrono::steady_clock;
 
@@ -94,14 +139,19 @@ bool wait_for_matches(dds::Entity* entity, const std::function<int()>& matched, 
 template <typename T>
 class Writer {
  public:
+  /// `qos_profile` as asked; the participant's wiring policy may refuse
+  /// the topic (ConfigError) or pick the exclusive profile and a strength.
   Writer(Participant& p, const std::string& topic_name, const char* qos_profile)
-      : topic_name_(topic_name) {
-    writer_ = p.publisher()->create_datawriter_with_profile(p.topic<T>(topic_name), qos_profile);
-    if (writer_ == nullptr) {
-      throw DdsError("cannot create writer on '" + topic_name + "' with profile '" +
-                     qos_profile + "' (is it in the DDS profile file?)");
-    }
-  }
+      : Writer(p, topic_name,
+               p.wire(topic_name, MsgTraits<T>::kName, PortDirection::kWrite, qos_profile)) {}
+  /// The profile's QoS with ownership strength `strength` (meaningful with
+  /// EXCLUSIVE ownership, e.g. qos::kControlExclusive): set before the
+  /// writer exists, so every reader discovers it with its strength. The
+  /// wiring policy still checks the topic.
+  Writer(Participant& p, const std::string& topic_name, const char* qos_profile, int strength)
+      : Writer(p, topic_name, with_strength(p.wire(topic_name, MsgTraits<T>::kName,
+                                                   PortDirection::kWrite, qos_profile),
+                                            strength)) {}
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
@@ -136,6 +186,15 @@ class Writer {
   dds::DataWriter* get() { return writer_; }
 
  private:
+  Writer(Participant& p, const std::string& topic_name, const EndpointChoice& choice)
+      : topic_name_(topic_name) {
+    writer_ = create_writer(p, p.topic<T>(topic_name), choice, topic_name);
+  }
+  static EndpointChoice with_strength(EndpointChoice c, int strength) {
+    c.strength = strength;
+    return c;
+  }
+
   std::string topic_name_;
   dds::DataWriter* writer_ = nullptr;
 };
@@ -143,13 +202,13 @@ class Writer {
 template <typename T>
 class Reader {
  public:
+  /// `qos_profile` as asked; the participant's wiring policy may refuse
+  /// the topic (ConfigError) or pick the exclusive profile.
   Reader(Participant& p, const std::string& topic_name, const char* qos_profile)
       : topic_name_(topic_name), subscriber_(p.subscriber()) {
-    reader_ = subscriber_->create_datareader_with_profile(p.topic<T>(topic_name), qos_profile);
-    if (reader_ == nullptr) {
-      throw DdsError("cannot create reader on '" + topic_name + "' with profile '" +
-                     qos_profile + "' (is it in the DDS profile file?)");
-    }
+    reader_ = create_reader(
+        p, p.topic<T>(topic_name),
+        p.wire(topic_name, MsgTraits<T>::kName, PortDirection::kRead, qos_profile), topic_name);
     reader_->get_statuscondition().set_enabled_statuses(dds::StatusMask::data_available());
   }
   Reader(const Reader&) = delete;

@@ -12,6 +12,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
+#include <set>
 #include <thread>
 
 #include "components/runtime/clock.h"
@@ -29,9 +31,78 @@ const char* to_string(LifecycleState s) {
   return "unknown";
 }
 
+bool is_infrastructure_topic(const std::string& topic) {
+  return topic == "status" || topic == "graph_events" || topic == "graph_command" ||
+         topic == "swap";
+}
+
+bool is_exclusive_topic(const GraphSpec& graph, const std::string& topic) {
+  for (const auto& c : graph.components) {
+    if (c.slot.empty()) continue;
+    for (const auto& o : c.outputs) {
+      if (o.topic == topic && !o.shared) return true;
+    }
+  }
+  return false;
+}
+
+WiringPolicy wiring_for(const GraphSpec& graph, const ComponentSpec* self, int instance) {
+  // Computed once: the endpoints are made at start-up, the lists are short.
+  std::set<std::string> exclusive;
+  for (const auto& c : graph.components) {
+    for (const auto& o : c.outputs) {
+      if (is_exclusive_topic(graph, o.topic)) exclusive.insert(o.topic);
+    }
+  }
+  std::string file = graph.file;
+  std::optional<ComponentSpec> spec;
+  if (self != nullptr) spec = *self;
+  return [exclusive, file, spec, instance](const std::string& topic, const char* type, PortDirection dir,
+                                 const char* profile) -> EndpointChoice {
+    EndpointChoice choice{profile, -1};
+    if (is_infrastructure_topic(topic)) return choice;
+    const bool write = dir == PortDirection::kWrite;
+    if (spec) {
+      const auto& ports = write ? spec->outputs : spec->inputs;
+      const char* element = write ? "output" : "input";
+      const auto it = std::find_if(ports.begin(), ports.end(),
+                                   [&](const PortSpec& p) { return p.topic == topic; });
+      const std::string add = std::string("<") + element + " topic=\"" + topic + "\" type=\"" +
+                              type + "\"/>";
+      // A slot's shadow reads the incumbent's output to compare with its own.
+      const bool own_output =
+          !write && !spec->slot.empty() &&
+          std::any_of(spec->outputs.begin(), spec->outputs.end(),
+                      [&](const PortSpec& p) { return p.topic == topic && p.type == type; });
+      if (it == ports.end() && !own_output) {
+        throw ConfigError(file + ":" + std::to_string(spec->line) + ": component '" +
+                          spec->name + "' " + (write ? "writes" : "reads") + " topic '" + topic +
+                          "' (" + type + ") but its graph entry declares no such <" + element +
+                          ">: add " + add + " to it");
+      }
+      if (it != ports.end() && it->type != type) {
+        throw ConfigError(file + ":" + std::to_string(it->line) + ": component '" + spec->name +
+                          "': <" + element + " topic='" + topic + "'> declares type '" +
+                          it->type + "', but the component " + (write ? "writes" : "reads") +
+                          " '" + type + "': make it " + add);
+      }
+    }
+    if (std::strcmp(profile, qos::kControl) == 0 && exclusive.count(topic) != 0) {
+      choice.profile = qos::kControlExclusive;
+      // A restarted instance is stronger than the one it replaces: Fast DDS
+      // 2.9.1 can keep a dead writer of equal strength as the owner.
+      if (write && spec && !spec->slot.empty()) choice.strength = spec->strength + instance;
+    }
+    return choice;
+  };
+}
+
+void use_graph_qos(const GraphSpec& graph) { set_process_wiring(wiring_for(graph, nullptr)); }
+
 Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondition& guard)
     : stop_(stop), guard_(guard), graph_(load_graph(options.graph_path)), name_(options.name) {
-  params_ = std::make_unique<ParamSet>(graph_.file, graph_.component(name_));
+  spec_ = &graph_.component(name_);
+  params_ = std::make_unique<ParamSet>(graph_.file, *spec_);
   status_period_s_ = params_->get_double("status_period", 0.1, 0.001, 10.0);
   match_timeout_s_ = params_->get_double("match_timeout", 30.0, 0.1, 3600.0);
   const int rt_priority = static_cast<int>(params_->get_int("rt_priority", 0, 0, 98));
@@ -74,6 +145,7 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   const int domain = options.domain >= 0 ? options.domain : graph_.domain;
   participant_ = std::make_unique<Participant>(
       name_, domain, options.profile_path.empty() ? default_profile_path() : options.profile_path);
+  participant_->set_wiring(wiring_for(graph_, spec_, options.instance));
   status_writer_ =
       std::make_unique<AsyncWriter<msg::ComponentStatus, 4>>(*participant_, "status", qos::kStatus);
   const auto n = std::min(name_.size(), status_.name().size() - 1);
@@ -159,6 +231,11 @@ void Node::publish_status() {
   status_.latency_us_max(latency_.max_us());
   status_.state(static_cast<uint32_t>(state_));
   status_.flags(flags_);
+  status_.swap_role(swap_.role);
+  status_.shadow_cycles(swap_.shadow_cycles);
+  status_.takeover_cycle(swap_.takeover_cycle);
+  status_.shadow_diff_max(swap_.diff_max);
+  status_.shadow_diff_rms(swap_.diff_rms);
   status_writer_->write(status_);
 }
 
@@ -211,6 +288,9 @@ int run_component(int argc, char** argv, const std::string& kind,
       ->capture_default_str();
   app.add_option("--domain", opt.domain, "DDS domain id (overrides the graph's)")
       ->check(CLI::Range(0, 232));
+  app.add_option("--instance", opt.instance,
+                 "how many instances of this component ran before (set by the launcher on a restart)")
+      ->check(CLI::Range(0, 1000000));
   app.add_option("--dds-profile", opt.profile_path,
                  "Fast DDS XML profile (default: $SKINWBC_DDS_PROFILE or the shipped one)");
   try {

@@ -2,7 +2,7 @@
 /// @file
 /// The lifecycle every skinwbc process goes through, in one place.
 ///
-///     skinwbc_<kind> --graph deploy/arm_pd.xml --name <component> [--domain N]
+///     skinwbc_<kind> --graph deploy/arm_pd.xml --name <component> [--domain N] [--instance K]
 ///
 /// run_component() parses the command line, loads the component's parameters
 /// from the graph file, creates the DDS participant from the shipped profile,
@@ -37,11 +37,30 @@
 
 namespace skinwbc::runtime {
 
+/// Topics every component may use without declaring them: the runtime's
+/// and the launcher's own (status, graph events and commands, swap orders).
+bool is_infrastructure_topic(const std::string& topic);
+
+/// Whether a reader or writer of `topic` asking for qos::kControl gets
+/// qos::kControlExclusive: the topic is an output of a component with a
+/// slot (its alternatives take over by ownership strength), and not one
+/// marked shared="true".
+bool is_exclusive_topic(const GraphSpec& graph, const std::string& topic);
+
+/// The wiring policy of graph `graph` (see Participant::set_wiring). With
+/// `self`, the one of that component: a reader or writer of a topic its
+/// spec does not declare as <input>/<output> with that type is refused
+/// with a ConfigError naming the component's file:line and what to add,
+/// and its writers on a slot's topics get its strength. Without `self`:
+/// QoS only, nothing refused (the launcher's and tests' participants).
+WiringPolicy wiring_for(const GraphSpec& graph, const ComponentSpec* self, int instance = 0);
+
 struct NodeOptions {
   std::string graph_path;
   std::string name;
   int domain = -1;  // < 0: the graph's domain
   std::string profile_path;
+  int instance = 0;  // restarts before this one: added to a slot writer's strength
 };
 
 class Node {
@@ -53,6 +72,8 @@ class Node {
 
   const std::string& name() const { return name_; }
   const GraphSpec& graph() const { return graph_; }
+  /// This component's entry in the graph: its ports, slot, strength, host.
+  const ComponentSpec& spec() const { return *spec_; }
   ParamSet& params() { return *params_; }
   Participant& participant() { return *participant_; }
 
@@ -61,6 +82,11 @@ class Node {
   void request_stop();
   dds::GuardCondition& shutdown_guard() { return guard_; }
 
+  /// Readers and writers (and every Inbox / AsyncWriter made on
+  /// participant()) go through the graph's wiring: ConfigError unless the
+  /// component declares the topic with MsgTraits<T>::kName; qos::kControl
+  /// becomes qos::kControlExclusive on a slot's topics, and this
+  /// component's writers there get its strength.
   template <typename T>
   std::unique_ptr<Writer<T>> writer(const std::string& topic, const char* qos_profile) {
     return std::make_unique<Writer<T>>(*participant_, topic, qos_profile);
@@ -95,6 +121,15 @@ class Node {
   /// Record an input-to-output latency measured outside cycle_done().
   void record_latency(std::int64_t ns) { latency_.record_ns(ns); }
   void count_missed(std::uint64_t n = 1) { missed_ += n; }
+  /// Live-swap progress, carried in this component's status (swap.h).
+  struct SwapStats {
+    unsigned role = 0;  // runtime::SwapRole
+    std::uint64_t shadow_cycles = 0;
+    std::uint64_t takeover_cycle = 0;
+    double diff_max = 0.0;
+    double diff_rms = 0.0;
+  };
+  void set_swap_stats(const SwapStats& s) { swap_ = s; }
   void count_rejected(std::uint64_t n = 1) { rejected_ += n; }
   void count_late(std::uint64_t n = 1) { late_ += n; }
   std::uint64_t missed() const { return missed_; }
@@ -122,6 +157,7 @@ class Node {
   dds::GuardCondition& guard_;
   GraphSpec graph_;
   std::string name_;
+  const ComponentSpec* spec_ = nullptr;
   std::unique_ptr<ParamSet> params_;
   std::unique_ptr<Participant> participant_;
   // Async: publishing status must never stall a loop (see async_writer.h).
@@ -141,6 +177,7 @@ class Node {
   std::uint64_t late_ = 0;
   DurationHistogram compute_;
   DurationHistogram latency_;
+  SwapStats swap_;
   msg::ComponentStatus status_{};
 };
 

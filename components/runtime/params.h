@@ -3,13 +3,26 @@
 /// Component graphs and parameters from XML (tinyxml2).
 ///
 /// A graph file lists the components of a deployment, each with its
-/// executable and parameters:
+/// executable, parameters and explicit topic wiring (docs/GRAPHS.md):
 ///
-///     <graph name="arm_pd" domain="0">
-///       <component name="sim" executable="skinwbc_sim">
-///         <param name="dt" value="0.001"/>
+///     <graph name="humanoid_stand" domain="23">
+///       <host name="h1" address="10.213.0.1"/>          <!-- optional -->
+///       <component name="balance" executable="skinwbc_balance" rate="500"
+///                  slot="balance" host="h1" strength="10" restart="always"
+///                  max_restarts="3" config="configs/balance.xml">
+///         <input topic="dynamics" type="DynamicsTerms"/>
+///         <input topic="push" type="PushCommand" optional="true"/>
+///         <output topic="balance" type="BalanceCommand"/>
+///         <param name="design" value="pole_placement"/>
 ///       </component>
 ///     </graph>
+///
+/// A config file (`config=`, relative to the graph file's folder) is
+/// `<config><param name=".." value=".."/>...</config>`; its parameters are
+/// appended to the component's own. Parsing checks each element on its own
+/// (attributes, numbers, names, types, hosts); the graph as a whole (every
+/// input produced, types agreeing, slots) is checked by
+/// launcher::check_graph (components/launcher/graph_check.h).
 ///
 /// Every error is a ConfigError whose message names the file, the line, the
 /// component and the field, and what was expected against what was found.
@@ -33,14 +46,47 @@ struct ParamEntry {
   std::string name;
   std::string value;
   int line = 0;
+  std::string file;  // where it was given: empty for the graph file, else its config file
   bool used = false;
 };
+
+/// One end of the explicit topic wiring: a component's <input> or <output>.
+struct PortSpec {
+  std::string topic;
+  std::string type;       // IDL struct name without module, e.g. "JointState"
+  bool optional = false;  // input only: the component runs (degraded) without a producer
+  // output only: several components publish this topic side by side, each
+  // sample naming its source (the GP experts' tau_cm: ContactTorque::expert_id);
+  // not "two producers", and never exclusive ownership, which would let
+  // only the strongest through.
+  bool shared = false;
+  int line = 0;
+};
+
+/// What the supervisor does when a component's process ends unasked.
+enum class RestartPolicy { kNever, kOnFailure, kAlways };
 
 struct ComponentSpec {
   std::string name;
   std::string executable;
   int line = 0;
-  std::vector<ParamEntry> params;
+  std::vector<ParamEntry> params;  // its own <param>s, then those of its config file
+  std::string config;          // config="file" (resolved against the graph's folder), or empty
+  double rate_hz = 0.0;        // rate="500": the rate it runs at; 0: driven by its inputs
+  std::string slot;            // slot="id_model": swappable role; empty: not swappable
+  std::string host;            // host="h1": where it runs; empty: the graph's first host / local
+  int strength = 0;            // strength="10": ownership strength of its slot output
+  RestartPolicy restart = RestartPolicy::kNever;  // restart="never|on-failure|always"
+  int max_restarts = 3;        // max_restarts="3"
+  std::vector<PortSpec> inputs;
+  std::vector<PortSpec> outputs;
+};
+
+/// A host of a multi-host graph: <host name="h1" address="10.213.0.1"/>.
+struct HostSpec {
+  std::string name;
+  std::string address;  // IPv4 the host's DDS traffic uses
+  int line = 0;
 };
 
 struct GraphSpec {
@@ -48,10 +94,18 @@ struct GraphSpec {
   std::string name;
   int domain = 0;
   std::vector<ComponentSpec> components;
+  std::vector<HostSpec> hosts;  // empty: a single-host graph on this machine
 
   /// The component called `name`; ConfigError if there is none.
   const ComponentSpec& component(const std::string& name) const;
 };
+
+/// Whether `type` is the name of a topic type (a MsgTraits<T>::kName).
+bool is_known_type(const std::string& type);
+/// The known type names, comma-separated, for messages.
+std::string known_types();
+/// "never", "on-failure", "always".
+const char* to_string(RestartPolicy p);
 
 /// Parse a graph file. Throws ConfigError (file:line: what) on any problem.
 GraphSpec load_graph(const std::string& path);

@@ -18,15 +18,60 @@ struct Case {
   const char* component_xml;  // the component element
   const char* expect;         // in the message
   int line;                   // reported line
+  // Add the executable's <input>/<output> declarations (after everything
+  // else, so the reported lines stay): false for the cases about wiring.
+  bool ports = true;
 };
+
+// Every topic each executable may read or write, inputs optional: nothing
+// else runs, and the wiring must not stop a component before its
+// parameters are checked.
+std::string ports_of(const std::string& exe) {
+  auto in = [](const char* t, const char* type) {
+    return std::string("  <input topic=\"") + t + "\" type=\"" + type + "\" optional=\"true\"/>\n";
+  };
+  auto out = [](const char* t, const char* type) {
+    return std::string("  <output topic=\"") + t + "\" type=\"" + type + "\"/>\n";
+  };
+  if (exe == "skinwbc_sim") {
+    return in("torque_command", "TorqueCommand") + in("push", "PushCommand") +
+           out("joint_state", "JointState") + out("skin_raw", "SkinFrame") +
+           out("ft_raw", "Wrench") + out("contact_truth", "ContactTruth") +
+           out("foot_ft", "FootWrenches") + out("humanoid_truth", "HumanoidTruth");
+  }
+  if (exe == "skinwbc_wbo") {
+    return in("joint_state", "JointState") + in("reference", "ReferenceSample") +
+           in("tau_id", "JointTorques") + in("tau_cm", "ContactTorque") +
+           in("dynamics", "DynamicsTerms") + in("balance", "BalanceCommand") +
+           out("torque_command", "TorqueCommand") + out("tracking", "TrackingReport") +
+           out("control_terms", "ControlTerms") + out("contact_forces", "ContactForces");
+  }
+  if (exe == "skinwbc_trajectory_source") {
+    return in("joint_state", "JointState") + out("reference", "ReferenceSample");
+  }
+  if (exe == "skinwbc_gating_classifier") {
+    return in("skin", "SkinActivation") + in("ft", "Wrench") + out("experts", "ExpertActivation");
+  }
+  if (exe == "skinwbc_ft_reader") return in("ft_raw", "Wrench") + out("ft", "Wrench");
+  if (exe == "skinwbc_humanoid_id") {
+    return in("joint_state", "JointState") + in("foot_ft", "FootWrenches") +
+           in("reference", "ReferenceSample") + out("dynamics", "DynamicsTerms");
+  }
+  if (exe == "skinwbc_balance") return in("dynamics", "DynamicsTerms") + out("balance", "BalanceCommand");
+  ADD_FAILURE() << "no ports for " << exe;
+  return "";
+}
 
 class ConfigErrors : public ::testing::TestWithParam<Case> {};
 
 TEST_P(ConfigErrors, ExitWithFileLineAndField) {
   const Case c = GetParam();
   test::TempDir dir;
+  std::string component = c.component_xml;
+  const auto close = component.rfind("</component>");
+  if (c.ports && close != std::string::npos) component.insert(close, ports_of(c.executable));
   const std::string path = dir.write("bad.xml", std::string("<graph name=\"bad\">\n") +
-                                                   c.component_xml + "\n</graph>\n");
+                                                   component + "\n</graph>\n");
   std::string out;
   const int rc = test::run_capture(test::bin_dir() + "/" + c.executable + " --graph " + path +
                                        " --name c --domain 35",
@@ -62,7 +107,7 @@ INSTANTIATE_TEST_SUITE_P(
         Case{"skinwbc_trajectory_source",
              "<component name=\"c\" executable=\"skinwbc_trajectory_source\">\n"
              "  <param name=\"center\" value=\"0 0 0 0\"\n</component>",
-             "malformed XML", 3},
+             "malformed XML", 3, false},
         Case{"skinwbc_wbo",
              "<component name=\"c\" executable=\"skinwbc_wbo\">\n"
              "  <param name=\"cpus\" value=\"0,x\"/>\n</component>",
@@ -126,7 +171,24 @@ INSTANTIATE_TEST_SUITE_P(
              "  <param name=\"source\" value=\"motion\"/>\n"
              "  <param name=\"motion_file\" value=\"" SKINWBC_DEPLOY_FOR_TESTS "/motions/teapot.motion\"/>\n"
              "  <param name=\"joint_names\" value=\"back_bkz,back_bky,back_roll,l_arm_shz,l_arm_shx,l_arm_ely,l_arm_elx,l_arm_wry,l_arm_wrx,neck_ry,r_arm_shz,r_arm_shx,r_arm_ely,r_arm_elx,r_arm_wry,r_arm_wrx,l_leg_hpz,l_leg_hpx,l_leg_hpy,l_leg_kny,l_leg_aky,l_leg_akx,r_leg_hpz,r_leg_hpx,r_leg_hpy,r_leg_kny,r_leg_aky,r_leg_akx\"/>\n</component>",
-             "'back_bkx'", 4}));
+             "'back_bkx'", 4},
+        // The wiring: a component may only read and write what its graph
+        // entry declares, with the type it really uses.
+        Case{"skinwbc_ft_reader",
+             "<component name=\"c\" executable=\"skinwbc_ft_reader\">\n"
+             "  <output topic=\"ft\" type=\"Wrench\"/>\n</component>",
+             "component 'c' reads topic 'ft_raw' (Wrench) but its graph entry declares no such "
+             "<input>: add <input topic=\"ft_raw\" type=\"Wrench\"/>", 2, false},
+        Case{"skinwbc_ft_reader",
+             "<component name=\"c\" executable=\"skinwbc_ft_reader\">\n"
+             "  <input topic=\"ft_raw\" type=\"SkinFrame\" optional=\"true\"/>\n"
+             "  <output topic=\"ft\" type=\"Wrench\"/>\n</component>",
+             "<input topic='ft_raw'> declares type 'SkinFrame', but the component reads 'Wrench'", 3,
+             false},
+        Case{"skinwbc_ft_reader",
+             "<component name=\"c\" executable=\"skinwbc_ft_reader\">\n"
+             "  <input topic=\"ft_raw\" type=\"Wrench\" optional=\"true\"/>\n</component>",
+             "writes topic 'ft' (Wrench) but its graph entry declares no such <output>", 2, false}));
 
 TEST(ConfigErrors, MissingGraphFile) {
   std::string out;

@@ -35,7 +35,12 @@ gp::GpModel train_model(int inputs) {
 
 std::string graph(const std::string& model) {
   return R"(<graph name="gp_expert_test">
+  <!-- The test writes the expert's inputs and reads its output. -->
   <component name="expert" executable="skinwbc_gp_expert">
+    <input topic="joint_state" type="JointState" optional="true"/>
+    <input topic="ft" type="Wrench" optional="true"/>
+    <input topic="experts" type="ExpertActivation" optional="true"/>
+    <output topic="tau_cm" type="ContactTorque"/>
     <param name="expert_id" value="1"/>
     <param name="model" value=")" + model + R"("/>
   </component>

@@ -50,6 +50,8 @@ std::string arm_graph_xml(double duration, const std::string& sim_extra,
                           const std::string& wbo_extra) {
   return substitute(R"(<graph name="arm_pd_test">
   <component name="sim" executable="skinwbc_sim">
+    <input topic="torque_command" type="TorqueCommand"/>
+    <output topic="joint_state" type="JointState"/>
     <param name="mode" value="lockstep"/>
     <param name="dt" value="0.001"/>
     <param name="duration" value="{duration}"/>
@@ -59,6 +61,8 @@ std::string arm_graph_xml(double duration, const std::string& sim_extra,
     {sim_extra}
   </component>
   <component name="trajectory" executable="skinwbc_trajectory_source">
+    <input topic="joint_state" type="JointState"/>
+    <output topic="reference" type="ReferenceSample"/>
     <param name="center" value="-0.5235988 0.5235988 0.0 0.7853982"/>
     <param name="amplitude" value="0.35 0.35 0.45 0.45"/>
     <param name="frequency" value="0.4 0.3 0.5 0.4"/>
@@ -66,6 +70,11 @@ std::string arm_graph_xml(double duration, const std::string& sim_extra,
     <param name="ramp_time" value="1.0"/>
   </component>
   <component name="wbo" executable="skinwbc_wbo">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="torque_command" type="TorqueCommand"/>
+    <output topic="tracking" type="TrackingReport"/>
+    <output topic="control_terms" type="ControlTerms"/>
     <param name="kp" value="40 40 20 20"/>
     <param name="kd" value="1.0 1.0 0.3 0.4"/>
     <param name="tau_max" value="84 84 34 20"/>

@@ -98,14 +98,12 @@ std::string graph_xml(const RunSpec& spec, const std::string& out) {
     set_param(sim, "obstacle", "water_bottle_1l");
     set_param(sim, "sensors", "true");
     set_param(sim, "expect_skin_readers", "1");
+    launcher::add_output(sim, "skin_raw", "SkinFrame");
+    launcher::add_output(sim, "ft_raw", "Wrench");
+    launcher::add_output(sim, "contact_truth", "ContactTruth");
     topics += ",skin_raw:SkinFrame,ft_raw:Wrench,contact_truth:ContactTruth";
   }
-  auto* rec = doc.NewElement("component");
-  rec->SetAttribute("name", "recorder");
-  rec->SetAttribute("executable", "skinwbc_record");
-  g->InsertFirstChild(rec);
-  set_param(rec, "out", out);
-  set_param(rec, "topics", topics);
+  launcher::add_recorder(g, "recorder", out, topics);
   tinyxml2::XMLPrinter pr;
   doc.Print(&pr);
   return pr.CStr();

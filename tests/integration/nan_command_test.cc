@@ -20,6 +20,9 @@ TEST(NanCommand, RejectedCountedAndNeverApplied) {
   test::TempDir dir;
   const auto graph = dir.write("sim.xml", R"(<graph name="nan_test">
   <component name="sim" executable="skinwbc_sim">
+    <!-- the test writes the commands -->
+    <input topic="torque_command" type="TorqueCommand" optional="true"/>
+    <output topic="joint_state" type="JointState"/>
     <param name="mode" value="lockstep"/>
     <param name="duration" value="0.5"/>
     <param name="expect_readers" value="1"/>

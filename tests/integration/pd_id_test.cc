@@ -17,11 +17,15 @@ namespace {
 
 msg::TrackingReport run(bool with_id, int domain) {
   std::string xml = test::arm_graph_xml(
-      5.0, "", with_id ? "<param name=\"mode\" value=\"pd_id\"/>" : "<param name=\"mode\" value=\"pd\"/>");
+      5.0, "", with_id ? "<param name=\"mode\" value=\"pd_id\"/><input topic=\"tau_id\" type=\"JointTorques\"/>"
+              : "<param name=\"mode\" value=\"pd\"/>");
   if (with_id) {
     const std::string from = "<param name=\"expect_readers\" value=\"2\"/>";
     xml.replace(xml.find(from), from.size(), "<param name=\"expect_readers\" value=\"3\"/>");
-    xml.replace(xml.find("</graph>"), 8, R"(  <component name="id_model" executable="skinwbc_id_model">
+    xml.replace(xml.find("</graph>"), 8, R"(  <component name="id_model" executable="skinwbc_id_model" slot="id_model" strength="10">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="tau_id" type="JointTorques"/>
     <param name="mass_scale" value="1.2"/>
   </component>
 </graph>)");

@@ -32,12 +32,18 @@ class Readers : public ::testing::Test {
  protected:
   void SetUp() override {
     graph_ = dir_.write("readers.xml", R"(<graph name="readers_test">
+  <!-- The test writes skin_raw and ft_raw (and, alone with the gating, skin and ft). -->
   <component name="skin_reader" executable="skinwbc_skin_reader">
+    <input topic="skin_raw" type="SkinFrame" optional="true"/>
+    <output topic="skin" type="SkinActivation"/>
     <param name="calibration_frames" value="5"/>
     <param name="min_persistence" value="3"/>
     <param name="status_period" value="0.01"/>
   </component>
   <component name="gating" executable="skinwbc_gating_classifier">
+    <input topic="skin" type="SkinActivation"/>
+    <input topic="ft" type="Wrench"/>
+    <output topic="experts" type="ExpertActivation"/>
     <param name="mode" value="threshold"/>
     <param name="n_regions" value="4"/>
     <param name="n_experts" value="2"/>
@@ -49,6 +55,8 @@ class Readers : public ::testing::Test {
     <param name="status_period" value="0.01"/>
   </component>
   <component name="ft_reader" executable="skinwbc_ft_reader">
+    <input topic="ft_raw" type="Wrench" optional="true"/>
+    <output topic="ft" type="Wrench"/>
     <param name="tare_samples" value="5"/>
     <param name="cutoff" value="50"/>
     <param name="status_period" value="0.01"/>

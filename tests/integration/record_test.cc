@@ -73,6 +73,12 @@ std::string graph_xml(const std::string& out) {
   EXPECT_NE(sim, std::string::npos);
   xml.insert(sim,
              "  <component name=\"recorder\" executable=\"skinwbc_record\">\n"
+             "    <input topic=\"joint_state\" type=\"JointState\" optional=\"true\"/>\n"
+             "    <input topic=\"skin\" type=\"SkinActivation\" optional=\"true\"/>\n"
+             "    <input topic=\"ft\" type=\"Wrench\" optional=\"true\"/>\n"
+             "    <input topic=\"contact_truth\" type=\"ContactTruth\" optional=\"true\"/>\n"
+             "    <input topic=\"control_terms\" type=\"ControlTerms\" optional=\"true\"/>\n"
+             "    <input topic=\"experts\" type=\"ExpertActivation\" optional=\"true\"/>\n"
              "    <param name=\"out\" value=\"" + out + "\"/>\n"
              "    <param name=\"topics\" value=\"joint_state:JointState,skin:SkinActivation,"
              "ft:Wrench,contact_truth:ContactTruth,control_terms:ControlTerms,experts:ExpertActivation\"/>\n"
@@ -322,6 +328,9 @@ TEST(Record, BottleRunIsRecordedAndTrainsTheGating) {
   EXPECT_NO_THROW(gating::SvmGating::load(model, 2 * 4 + 2));
   const std::string gate_xml = dir.write("gate.xml", "<graph name=\"gate\">\n"
                                                      "  <component name=\"gating\" executable=\"skinwbc_gating_classifier\">\n"
+                                                     "    <input topic=\"skin\" type=\"SkinActivation\" optional=\"true\"/>\n"
+                                                     "    <input topic=\"ft\" type=\"Wrench\" optional=\"true\"/>\n"
+                                                     "    <output topic=\"experts\" type=\"ExpertActivation\"/>\n"
                                                      "    <param name=\"mode\" value=\"svm\"/>\n"
                                                      "    <param name=\"model\" value=\"" + model + "\"/>\n"
                                                      "    <param name=\"n_regions\" value=\"4\"/>\n"

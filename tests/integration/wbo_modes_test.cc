@@ -16,7 +16,15 @@ namespace {
 TEST(WboModes, PdIdCmSumsTheActiveExpertsOfTheCycle) {
   test::TempDir dir;
   const std::string xml = R"(<graph name="wbo_modes_test">
+  <!-- The test plays every other component. -->
   <component name="wbo" executable="skinwbc_wbo">
+    <input topic="joint_state" type="JointState" optional="true"/>
+    <input topic="reference" type="ReferenceSample" optional="true"/>
+    <input topic="tau_id" type="JointTorques" optional="true"/>
+    <input topic="tau_cm" type="ContactTorque" optional="true"/>
+    <output topic="torque_command" type="TorqueCommand"/>
+    <output topic="tracking" type="TrackingReport"/>
+    <output topic="control_terms" type="ControlTerms"/>
     <param name="mode" value="pd_id_cm"/>
     <param name="n_experts" value="2"/>
     <param name="kp" value="40 40 20 20"/>

@@ -3,6 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <unistd.h>
 
 using skinwbc::runtime::ConfigError;
 using skinwbc::runtime::ParamSet;
@@ -120,6 +125,112 @@ TEST(Params, StructuralErrors) {
   const auto g = parse_graph(kGraph, "g.xml");
   EXPECT_NE(error_of([&] { g.component("nope"); }).find("no component named 'nope'"),
             std::string::npos);
+}
+
+// The full schema: hosts, every component attribute, ports, a config file.
+TEST(GraphSchema, ParsesEveryAttributePortAndConfigFile) {
+  char tmpl[] = "/tmp/skinwbc_params_test_XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  std::ofstream(dir + "/balance.xml") << "<config>\n  <param name=\"poles\" value=\"1\"/>\n"
+                                         "  <param name=\"dt\" value=\"0.002\"/>\n</config>\n";
+  std::ofstream(dir + "/g.xml") << R"(<graph name="humanoid_stand" domain="23">
+  <host name="h1" address="10.213.0.1"/>
+  <component name="balance" executable="skinwbc_balance"
+             rate="500" slot="balance" host="h1" strength="10"
+             restart="always" max_restarts="4" config="balance.xml">
+    <input topic="dynamics" type="DynamicsTerms"/>
+    <input topic="push" type="PushCommand" optional="true"/>
+    <output topic="balance" type="BalanceCommand"/>
+    <param name="design" value="pole_placement"/>
+  </component>
+  <component name="wbo" executable="skinwbc_wbo" restart="on-failure">
+    <input topic="balance" type="BalanceCommand"/>
+    <output topic="torque_command" type="TorqueCommand" shared="true"/>
+  </component>
+</graph>
+)";
+  const auto g = skinwbc::runtime::load_graph(dir + "/g.xml");
+  ASSERT_EQ(g.hosts.size(), 1u);
+  EXPECT_EQ(g.hosts[0].name, "h1");
+  EXPECT_EQ(g.hosts[0].address, "10.213.0.1");
+  EXPECT_EQ(g.hosts[0].line, 2);
+  const auto& b = g.component("balance");
+  EXPECT_EQ(b.line, 3);
+  EXPECT_DOUBLE_EQ(b.rate_hz, 500.0);
+  EXPECT_EQ(b.slot, "balance");
+  EXPECT_EQ(b.host, "h1");
+  EXPECT_EQ(b.strength, 10);
+  EXPECT_EQ(b.restart, skinwbc::runtime::RestartPolicy::kAlways);
+  EXPECT_EQ(b.max_restarts, 4);
+  EXPECT_EQ(b.config, dir + "/balance.xml");
+  ASSERT_EQ(b.inputs.size(), 2u);
+  EXPECT_EQ(b.inputs[0].topic, "dynamics");
+  EXPECT_EQ(b.inputs[0].type, "DynamicsTerms");
+  EXPECT_FALSE(b.inputs[0].optional);
+  EXPECT_TRUE(b.inputs[1].optional);
+  EXPECT_EQ(b.inputs[1].line, 7);
+  ASSERT_EQ(b.outputs.size(), 1u);
+  EXPECT_EQ(b.outputs[0].type, "BalanceCommand");
+  EXPECT_FALSE(b.outputs[0].shared);
+  // Its own params first, then the config file's, each with its file.
+  ASSERT_EQ(b.params.size(), 3u);
+  EXPECT_EQ(b.params[0].name, "design");
+  EXPECT_TRUE(b.params[0].file.empty());
+  EXPECT_EQ(b.params[1].name, "poles");
+  EXPECT_EQ(b.params[1].file, dir + "/balance.xml");
+  EXPECT_EQ(b.params[1].line, 2);
+  const auto& w = g.component("wbo");
+  EXPECT_EQ(w.restart, skinwbc::runtime::RestartPolicy::kOnFailure);
+  EXPECT_EQ(w.max_restarts, 3);
+  EXPECT_EQ(w.strength, 0);
+  EXPECT_DOUBLE_EQ(w.rate_hz, 0.0);
+  EXPECT_TRUE(w.outputs[0].shared);
+  // A parameter of the config file found wrong names the config file.
+  ParamSet p(g.file, b);
+  p.get_string("design", "");
+  const auto msg = error_of([&] { p.get_int("poles", 0, 5, 9); });
+  EXPECT_NE(msg.find(dir + "/balance.xml:2: component 'balance', parameter 'poles': expected an integer in [5, 9], got '1'"),
+            std::string::npos)
+      << msg;
+  ParamSet q(g.file, b);
+  q.get_string("design", "");
+  const auto unknown = error_of([&] { q.finish(); });
+  EXPECT_NE(unknown.find(dir + "/balance.xml:2: component 'balance': unknown parameter 'poles'"), std::string::npos)
+      << unknown;
+  std::remove((dir + "/g.xml").c_str());
+  std::remove((dir + "/balance.xml").c_str());
+  rmdir(dir.c_str());
+}
+
+TEST(GraphSchema, EachFaultNamesFileLineAndExpectedVsGot) {
+  auto err = [](const std::string& body) {
+    return error_of([&] { parse_graph("<graph name=\"g\">\n" + body + "\n</graph>\n", "s.xml"); });
+  };
+  const std::string ok_ports = "<output topic=\"t\" type=\"Wrench\"/>";
+  EXPECT_NE(err("<component name=\"a\" executable=\"x\" strength=\"-1\" slot=\"s\">" + ok_ports + "</component>")
+                .find("s.xml:2: <component name='a'>: attribute 'strength': expected an integer in [0, 1000000], got '-1'"),
+            std::string::npos);
+  EXPECT_NE(err("<component name=\"a\" executable=\"x\" strength=\"5\">" + ok_ports + "</component>")
+                .find("attribute 'strength' needs a slot"),
+            std::string::npos);
+  EXPECT_NE(err("<component name=\"a\" executable=\"x\" max_restarts=\"two\">" + ok_ports + "</component>")
+                .find("attribute 'max_restarts': expected an integer"),
+            std::string::npos);
+  EXPECT_NE(err("<component name=\"a\" executable=\"x\">\n<output topic=\"t\" type=\"Wrench\" optional=\"true\"/></component>")
+                .find("s.xml:3: <output topic='t'>: unknown attribute 'optional'"),
+            std::string::npos);
+  EXPECT_NE(err("<component name=\"a\" executable=\"x\">\n<input type=\"Wrench\"/></component>")
+                .find("s.xml:3: <input>: missing attribute 'topic'"),
+            std::string::npos);
+  EXPECT_NE(err("<component name=\"a\" executable=\"x\">\n<input topic=\"t\" type=\"Wrench\"/>\n"
+                "<output topic=\"t\" type=\"Wrench\"/></component>")
+                .find("s.xml:4: component 'a': <output topic='t'> duplicates the <input> at line 3"),
+            std::string::npos);
+  EXPECT_NE(err("<host name=\"h1\"/>").find("s.xml:2: <host>: missing attribute 'address'"), std::string::npos);
+  EXPECT_NE(err("<wire/>").find("s.xml:2: <graph>: unknown element <wire> (expected <component> or <host>)"),
+            std::string::npos);
+  // No hosts declared: any host name is the multi-host launcher's business.
+  EXPECT_EQ(err("<component name=\"a\" executable=\"x\" host=\"h9\">" + ok_ports + "</component>"), "");
 }
 
 }  // namespace

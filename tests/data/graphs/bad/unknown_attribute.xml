@@ -1,0 +1,18 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- The malformed-graph suite: an attribute the schema does not have. -->
+<graph name="bad" domain="100">
+  <component name="sim" executable="skinwbc_sim">
+    <input topic="torque_command" type="TorqueCommand"/>
+    <output topic="joint_state" type="JointState"/>
+  </component>
+  <component name="trajectory" executable="skinwbc_trajectory_source">
+    <input topic="joint_state" type="JointState"/>
+    <output topic="reference" type="ReferenceSample"/>
+  </component>
+  <component name="wbo" executable="skinwbc_wbo" priority="3">
+    <input topic="joint_state" type="JointState"/>
+    <input topic="reference" type="ReferenceSample"/>
+    <output topic="torque_command" type="TorqueCommand"/>
+    <param name="kp" value="40 40 20 20"/>
+  </component>
+</graph>
