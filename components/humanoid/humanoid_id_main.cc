@@ -34,6 +34,18 @@
 ///     first cycle's root pose, plus the offset; without a reference topic,
 ///     the COM when the estimates are made (the robot holds its pose).
 ///
+/// Supervision (runtime/peer_health.h, docs/SUPERVISION.md): when the
+/// supervisor reports the reference's producer dead, the last reference is
+/// held (status flag kDegraded meanwhile) instead of waiting for it.
+/// A restarted instance joins a running loop: its first cycle re-anchors
+/// the root pose on the stance of that moment (feet flat on z = 0, pelvis
+/// above `initial_base_xy` without yaw, as at the start: what drifted before
+/// is forgotten), and if that first cycle comes after the start of the
+/// IV-B window, the estimates are taken over a window of the same length
+/// that starts `rejoin_settle` s (0.2) after it — h = 0 and flagged until
+/// then, as during the first seconds of a run, which the optimizer stands
+/// through.
+///
 /// A state or sensor sample with the wrong size or a non-finite value is
 /// rejected and counted; nothing is published for it. If the contact
 /// points are degenerate the previous root pose is kept (flag bit 0).
@@ -51,6 +63,7 @@
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
+#include "components/runtime/peer_health.h"
 #include "sim/humanoid/humanoid_dynamics.h"
 
 using namespace skinwbc;
@@ -84,6 +97,7 @@ int main(int argc, char** argv) {
     const double estimate_time = p.get_double("estimate_time", 2.8, 0.0, 60.0);
     const double estimate_window = p.get_double("estimate_window", 0.3, 0.0, 60.0);
     const auto base_xy = p.get_vector("initial_base_xy", {0.0, 0.0}, 2, -100.0, 100.0);
+    const double rejoin_settle = p.get_double("rejoin_settle", 0.2, 0.0, 60.0);
     const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
     const std::string ref_topic = p.get_string("reference_topic", "reference");
     auto state_in = node.reader<msg::JointState>(p.get_string("state_topic", "joint_state"),
@@ -104,6 +118,8 @@ int main(int argc, char** argv) {
       p.reject("urdf", std::string("a humanoid URDF with feet 'l_foot' and 'r_foot' (") + e.what() + ")");
     }
     p.finish();
+    runtime::PeerHealth health(node);
+    const int h_ref = health.watch(ref_topic);
     sim::HumanoidDynamics& dyn = *dyn_ptr;
     const int nj = dyn.n_joints();
     const int nu = dyn.nu();
@@ -128,6 +144,12 @@ int main(int argc, char** argv) {
     wait.attach(*state_in);
     wait.attach(*ft_in);
     if (ref_in) wait.attach(*ref_in);
+    wait.attach(*health.events());  // the reference's producer dying wakes a waiting cycle
+    msg::ReferenceSample last_ref{};
+    bool have_last_ref = false, degraded_now = false;
+    std::uint64_t degraded_cycles = 0;
+    // The IV-B window; moved if the first cycle comes after its start.
+    double est_start = estimate_time - estimate_window, est_end = estimate_time;
     runtime::CycleBuffer<msg::FootWrenches> fts;
     runtime::CycleBuffer<msg::ReferenceSample> refs;
     msg::FootWrenches ft_sample{};
@@ -170,9 +192,13 @@ int main(int argc, char** argv) {
         node.tick();
         continue;
       }
+      health.update();
       while (ft_in->take(ft_sample)) fts.store(ft_sample);
       if (ref_in) {
-        while (ref_in->take(ref_sample)) refs.store(ref_sample);
+        while (ref_in->take(ref_sample)) {
+          refs.store(ref_sample);
+          health.saw(h_ref, ref_sample.cycle());
+        }
       }
       node.count_missed(state.drain(*state_in));
       if (!state.pending()) continue;
@@ -180,9 +206,14 @@ int main(int argc, char** argv) {
       const msg::FootWrenches* ft = fts.match(st.cycle(), lockstep);
       if (ft == nullptr) continue;
       const msg::ReferenceSample* ref = nullptr;
+      bool ref_held = false;
       if (ref_in) {
         ref = refs.match(st.cycle(), lockstep);
-        if (ref == nullptr) continue;
+        if (ref == nullptr) {
+          if (health.live(h_ref) || !have_last_ref) continue;  // wait for it
+          ref = &last_ref;  // its producer is dead: hold the last one
+          ref_held = true;
+        }
       }
       state.clear();
       if (published && st.cycle() == d.cycle()) {
@@ -211,6 +242,14 @@ int main(int argc, char** argv) {
       dyn.set_state(base_pos, base_quat, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), q, zero_j);
       corners_in_root();
       std::uint32_t flags = 0;
+      if (first && st.sim_time() > est_start + 1e-9) {
+        // Joining a running loop (a restart) after the window began.
+        est_start = st.sim_time() + rejoin_settle;
+        est_end = est_start + estimate_window;
+        std::printf("humanoid_id: first cycle %llu at t = %.3f s: estimates over [%.3f, %.3f] s\n",
+                    static_cast<unsigned long long>(st.cycle()), st.sim_time(), est_start, est_end);
+        std::fflush(stdout);
+      }
       if (first) {
         // The reference stance: soles flat on z = 0, pelvis at (x0, y0)
         // without yaw. The rotation takes the soles' mean normal (pelvis
@@ -298,7 +337,7 @@ int main(int argc, char** argv) {
       // equilibrium and the ankle sensors read something else.
       if (!estimated) {
         const double t = st.sim_time();
-        if (t >= estimate_time - estimate_window - 1e-9) {
+        if (t >= est_start - 1e-9) {
           Eigen::Vector2d cop;
           if (humanoid::center_of_pressure(wrench, cpoint, 2, cop)) {
             cop_sum += cop - com.head<2>();
@@ -313,7 +352,7 @@ int main(int argc, char** argv) {
           }
           ++h_count;
         }
-        if (t >= estimate_time - 1e-9) {
+        if (t >= est_end - 1e-9) {
           estimated = true;
           if (com_from_cop && cop_count > 0) com_offset.head<2>() += cop_sum / static_cast<double>(cop_count);
           if (estimate_h) h = h_sum / static_cast<double>(h_count);  // eq. (14)
@@ -370,8 +409,22 @@ int main(int argc, char** argv) {
       d.stamp_ns(monotonic_ns());
       out->write(d);
       published = true;
+      if (ref != nullptr && !ref_held) {
+        last_ref = *ref;
+        have_last_ref = true;
+      }
+      if (ref_held) ++degraded_cycles;
+      if (ref_held != degraded_now) {
+        degraded_now = ref_held;
+        node.set_flags(degraded_now ? node.flags() | runtime::status_flags::kDegraded
+                                    : node.flags() & ~runtime::status_flags::kDegraded);
+        node.publish_status();
+      }
       const auto t1 = monotonic_ns();
       node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
     }
+    std::printf("humanoid_id '%s': %llu cycles with the reference held\n", node.name().c_str(),
+                static_cast<unsigned long long>(degraded_cycles));
+    std::fflush(stdout);
   });
 }

@@ -2,16 +2,22 @@
 
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 
+#include <signal.h>
+#include <time.h>
+
 #include <algorithm>
 #include <climits>
 #include <cstdlib>
+#include <cstring>
 #include <thread>
 
+#include "components/launcher/graph_check.h"
 #include "components/runtime/types.h"
 
 namespace skinwbc::launcher {
 
 using runtime::LifecycleState;
+using runtime::RestartPolicy;
 
 std::string status_name(const skinwbc::msg::ComponentStatus& s) {
   const auto& n = s.name();
@@ -25,17 +31,77 @@ std::string absolute(const std::string& path) {
   if (realpath(path.c_str(), buf) != nullptr) return buf;
   return path;
 }
+
+std::int64_t realtime_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+bool is_sim_executable(const std::string& exe) {
+  const auto slash = exe.find_last_of('/');
+  return (slash == std::string::npos ? exe : exe.substr(slash + 1)) == "skinwbc_sim";
+}
+
+template <std::size_t N>
+void copy_text(const std::string& s, std::array<std::uint8_t, N>& out) {
+  out.fill(0);
+  std::memcpy(out.data(), s.data(), std::min(s.size(), N - 1));
+}
+
+const char* policy_name(RestartPolicy p) {
+  switch (p) {
+    case RestartPolicy::kNever: return "never";
+    case RestartPolicy::kOnFailure: return "on-failure";
+    case RestartPolicy::kAlways: return "always";
+  }
+  return "?";
+}
 }  // namespace
+
+void to_message(const Event& e, std::uint32_t serial, skinwbc::msg::GraphEvent& out) {
+  out.cycle(e.cycle);
+  out.sim_time(e.sim_time);
+  out.stamp_ns(e.realtime_ns);
+  out.serial(serial);
+  out.kind(static_cast<std::uint32_t>(e.kind));
+  out.pid(static_cast<std::int32_t>(e.pid));
+  out.detail(static_cast<std::int32_t>(e.detail));
+  out.reply_to(0);
+  copy_text(e.component, out.subject());
+  copy_text(e.text, out.text());
+}
 
 GraphRunner::GraphRunner(RunnerOptions options)
     : options_(std::move(options)),
       graph_(runtime::load_graph(options_.graph_path)),
       domain_(options_.domain >= 0 ? options_.domain : graph_.domain) {
+  if (options_.edit_spec) options_.edit_spec(graph_);
+  check_graph(graph_), runtime::use_graph_qos(graph_);  // before anything starts (graph_check.h)
   for (const auto& c : graph_.components) {
     if (options_.only.empty() ||
         std::find(options_.only.begin(), options_.only.end(), c.name) != options_.only.end()) {
       names_.push_back(c.name);
     }
+  }
+  const std::string graph_abs = absolute(options_.graph_path);
+  for (const auto& name : names_) {
+    const auto& spec = graph_.component(name);
+    Member m;
+    m.name = name;
+    m.policy = spec.restart;
+    m.max_restarts = spec.max_restarts;
+    m.is_sim = is_sim_executable(spec.executable);
+    m.spec.name = name;
+    m.spec.executable = spec.executable;
+    m.spec.args = {"--graph", graph_abs, "--name", name, "--domain", std::to_string(domain_)};
+    // Appended: a restarted instance writes after its predecessor's last words.
+    if (!options_.log_dir.empty()) m.spec.output_file = options_.log_dir + "/" + name + ".log";
+    if (!options_.profile_path.empty()) {
+      m.spec.args.push_back("--dds-profile");
+      m.spec.args.push_back(options_.profile_path);
+    }
+    members_.push_back(std::move(m));
   }
   participant_ = std::make_unique<runtime::Participant>(
       "launcher", domain_,
@@ -44,38 +110,224 @@ GraphRunner::GraphRunner(RunnerOptions options)
       *participant_, "status", runtime::qos::kStatus);
 }
 
-GraphRunner::~GraphRunner() { stop(); }
+GraphRunner::~GraphRunner() {
+  // The callback's owner may be gone already; the final stops are logged only.
+  options_.on_event = nullptr;
+  stop();
+}
+
+GraphRunner::Member* GraphRunner::member(const std::string& name) {
+  for (auto& m : members_) {
+    if (m.name == name) return &m;
+  }
+  return nullptr;
+}
+
+const GraphRunner::Member* GraphRunner::member(const std::string& name) const {
+  for (const auto& m : members_) {
+    if (m.name == name) return &m;
+  }
+  return nullptr;
+}
+
+void GraphRunner::emit(EventKind kind, const std::string& component, pid_t pid, long detail,
+                       const std::string& text) {
+  Event e;
+  e.kind = kind;
+  e.component = component;
+  e.pid = pid;
+  e.detail = detail;
+  e.text = text;
+  e.steady = std::chrono::steady_clock::now();
+  e.realtime_ns = realtime_ns();
+  e.cycle = sim_cycle_;
+  e.sim_time = sim_time_;
+  events_.push_back(e);
+  if (options_.on_event) options_.on_event(events_.back());
+}
+
+void GraphRunner::spawn(Member& m) {
+  // A restarted instance says which it is: its slot outputs then outweigh
+  // its dead predecessor's (runtime/node.h).
+  ProcessSpec spec = m.spec;
+  if (m.spawns > 0) {
+    spec.args.push_back("--instance");
+    spec.args.push_back(std::to_string(m.spawns));
+  }
+  m.pid = processes_.start(spec);
+  ++m.spawns;
+  m.running = true;
+  m.stop_asked = false;
+  m.active_seen = false;
+  m.late = false;
+  m.have_cycle = false;
+  statuses_.erase(m.name);  // the previous instance's is no news of this one
+}
 
 void GraphRunner::start() {
-  const std::string graph_abs = absolute(options_.graph_path);
-  for (const auto& name : names_) {
-    const auto& spec = graph_.component(name);
-    ProcessSpec ps;
-    ps.name = name;
-    ps.executable = spec.executable;
-    ps.args = {"--graph", graph_abs, "--name", name, "--domain", std::to_string(domain_)};
-    if (!options_.log_dir.empty()) ps.output_file = options_.log_dir + "/" + name + ".log";
-    if (!options_.profile_path.empty()) {
-      ps.args.push_back("--dds-profile");
-      ps.args.push_back(options_.profile_path);
-    }
+  for (auto& m : members_) {
+    if (m.running) continue;
     try {
-      processes_.start(ps);
+      spawn(m);
     } catch (const std::exception& e) {
-      throw LaunchError(graph_.file + ":" + std::to_string(spec.line) + ": component '" + name +
-                        "': " + e.what());
+      throw LaunchError(graph_.file + ":" + std::to_string(graph_.component(m.name).line) +
+                        ": component '" + m.name + "': " + e.what());
     }
+    emit(EventKind::kStarted, m.name, m.pid, 0, m.spec.executable);
   }
+}
+
+void GraphRunner::on_exit(const ProcessExit& e) {
+  exits_.push_back(e);
+  Member* m = member(e.name);
+  if (m == nullptr || m->pid != e.pid) return;  // an instance already replaced
+  m->running = false;
+  if (e.expected || m->stop_asked) {
+    emit(EventKind::kStopped, m->name, e.pid, e.signal != 0 ? -e.signal : e.exit_code, e.describe());
+    return;
+  }
+  unexpected_.push_back(e);
+  const long detail = e.signal != 0 ? -e.signal : e.exit_code;
+  emit(EventKind::kDied, m->name, e.pid, detail, e.describe());
+  const bool failure = e.signal != 0 || e.exit_code != 0;
+  const bool wanted = m->policy == RestartPolicy::kAlways ||
+                      (m->policy == RestartPolicy::kOnFailure && failure);
+  if (!wanted) {
+    fatal_.push_back(e);
+    return;
+  }
+  if (m->restarts >= m->max_restarts) {
+    fatal_.push_back(e);
+    emit(EventKind::kGaveUp, m->name, e.pid, m->restarts,
+         "restart=" + std::string(policy_name(m->policy)) + ": " + std::to_string(m->restarts) +
+             " restarts made, max_restarts " + std::to_string(m->max_restarts));
+    return;
+  }
+  try {
+    spawn(*m);
+  } catch (const std::exception& ex) {
+    fatal_.push_back(e);
+    emit(EventKind::kGaveUp, m->name, e.pid, m->restarts, std::string("cannot restart: ") + ex.what());
+    return;
+  }
+  ++m->restarts;
+  emit(EventKind::kRestarted, m->name, m->pid, m->restarts,
+       "restart " + std::to_string(m->restarts) + " of " + std::to_string(m->max_restarts) +
+           " (restart=" + policy_name(m->policy) + ")");
 }
 
 void GraphRunner::poll() {
   while (status_reader_->take(scratch_)) {
-    statuses_[status_name(scratch_)] = scratch_;
+    const std::string name = status_name(scratch_);
+    Member* m = member(name);
+    if (m != nullptr && scratch_.pid() != 0 && scratch_.pid() != m->pid) continue;  // a dead instance's
+    statuses_[name] = scratch_;
+    if (m == nullptr) continue;
+    const auto state = static_cast<LifecycleState>(scratch_.state());
+    if (m->is_sim) {
+      if (sim_seen_ && scratch_.cycle() > sim_cycle_) {
+        sim_step_max_ = std::max(sim_step_max_, scratch_.cycle() - sim_cycle_);
+      }
+      sim_cycle_ = std::max(sim_cycle_, static_cast<std::uint64_t>(scratch_.cycle()));
+      sim_time_ = scratch_.sim_time();
+      sim_seen_ = true;
+      sim_finished_ = state == LifecycleState::kFinished;
+    }
+    if (!m->active_seen && (state == LifecycleState::kActive || state == LifecycleState::kFinished)) {
+      m->active_seen = true;
+      m->sim_at_advance = sim_cycle_;
+      emit(EventKind::kActive, m->name, m->pid, m->restarts, "");
+    }
+    // A consumer's own report that it runs without an input (PeerHealth).
+    const bool degraded = (scratch_.flags() & runtime::status_flags::kDegraded) != 0;
+    if (degraded != m->degraded) {
+      m->degraded = degraded;
+      emit(degraded ? EventKind::kDegraded : EventKind::kRecovered, m->name, m->pid, 0,
+           degraded ? "serving without an input (status flag degraded)" : "all inputs back");
+    }
+    if (m->active_seen && scratch_.cycles() > 0 &&
+        (!m->have_cycle || scratch_.cycle() > m->cycle)) {
+      m->have_cycle = true;
+      m->cycle = scratch_.cycle();
+      m->sim_at_advance = sim_cycle_;
+      if (m->late) {
+        m->late = false;
+        emit(EventKind::kRecovered, m->name, m->pid, 0, "its cycle advances again");
+      }
+    }
   }
-  for (auto& e : processes_.reap()) {
-    if (!e.expected) unexpected_.push_back(e);
-    exits_.push_back(e);
+  for (auto& e : processes_.reap()) on_exit(e);
+  check_deadlines();
+}
+
+void GraphRunner::check_deadlines() {
+  if (!sim_seen_ || sim_finished_) return;
+  // Statuses come every status period: a healthy component's newest cycle
+  // may trail the sim's newest by up to one period's advance (twice, for
+  // the two samples' phases).
+  const std::uint64_t allowance = options_.deadline_cycles + 2 * sim_step_max_;
+  for (auto& m : members_) {
+    if (m.is_sim || !m.running || !m.active_seen || !m.have_cycle || m.late) continue;
+    if (sim_cycle_ > m.sim_at_advance + allowance) {
+      m.late = true;
+      const long behind = static_cast<long>(sim_cycle_ - m.cycle);
+      emit(EventKind::kDeadlineMissed, m.name, m.pid, behind,
+           "cycle " + std::to_string(m.cycle) + " while the sim is at " + std::to_string(sim_cycle_));
+    }
   }
+}
+
+pid_t GraphRunner::pid(const std::string& name) const {
+  const Member* m = member(name);
+  return m == nullptr ? 0 : m->pid;
+}
+
+int GraphRunner::restarts(const std::string& name) const {
+  const Member* m = member(name);
+  return m == nullptr ? 0 : m->restarts;
+}
+
+bool GraphRunner::running(const std::string& name) const {
+  const Member* m = member(name);
+  return m != nullptr && m->running;
+}
+
+void GraphRunner::stop_component(const std::string& name) {
+  Member* m = member(name);
+  if (m == nullptr || !m->running) return;
+  m->stop_asked = true;
+  processes_.signal(name, SIGTERM);
+}
+
+void GraphRunner::start_component(const std::string& name) {
+  Member* m = member(name);
+  if (m == nullptr) throw LaunchError("no component '" + name + "' in graph '" + graph_.name + "'");
+  if (m->running) return;
+  m->restarts = 0;
+  spawn(*m);
+  emit(EventKind::kStarted, m->name, m->pid, 0, m->spec.executable);
+}
+
+void GraphRunner::add_component(const std::string& graph_file, const std::string& name) {
+  if (member(name) != nullptr) throw LaunchError("component '" + name + "' is already in the graph");
+  const runtime::GraphSpec other = runtime::load_graph(graph_file);
+  const runtime::ComponentSpec& spec = other.component(name);
+  Member m;
+  m.name = name;
+  m.policy = spec.restart;
+  m.max_restarts = spec.max_restarts;
+  m.is_sim = is_sim_executable(spec.executable);
+  m.spec.name = name;
+  m.spec.executable = spec.executable;
+  m.spec.args = {"--graph", absolute(graph_file), "--name", name, "--domain", std::to_string(domain_)};
+  if (!options_.log_dir.empty()) m.spec.output_file = options_.log_dir + "/" + name + ".log";
+  if (!options_.profile_path.empty()) {
+    m.spec.args.push_back("--dds-profile");
+    m.spec.args.push_back(options_.profile_path);
+  }
+  members_.push_back(std::move(m));
+  names_.push_back(name);
+  graph_.components.push_back(spec);
 }
 
 const skinwbc::msg::ComponentStatus* GraphRunner::status(const std::string& name) const {
@@ -92,10 +344,10 @@ bool GraphRunner::wait_until(const std::function<bool(const StatusMap&)>& done,
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
     poll();
-    if (!unexpected_.empty()) {
+    if (!fatal_.empty()) {
       if (why) {
         *why = "";
-        for (const auto& e : unexpected_) *why += (why->empty() ? "" : "; ") + e.describe();
+        for (const auto& e : fatal_) *why += (why->empty() ? "" : "; ") + e.describe();
       }
       return false;
     }
@@ -141,7 +393,10 @@ void GraphRunner::wait_active(std::chrono::milliseconds timeout) {
 }
 
 std::vector<ProcessExit> GraphRunner::stop(std::chrono::milliseconds grace) {
-  for (auto& e : processes_.stop_all(grace)) exits_.push_back(e);
+  for (auto& m : members_) {
+    if (m.running) m.stop_asked = true;
+  }
+  for (auto& e : processes_.stop_all(grace)) on_exit(e);
   clean_stale_shm();
   return exits_;
 }

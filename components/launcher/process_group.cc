@@ -135,10 +135,14 @@ bool ProcessGroup::alive(const std::string& name) const {
 }
 
 pid_t ProcessGroup::pid(const std::string& name) const {
+  // The running one (a restarted component has dead predecessors), else the newest.
+  pid_t newest = 0;
   for (const auto& c : children_) {
-    if (c.name == name) return c.pid;
+    if (c.name != name) continue;
+    if (c.running) return c.pid;
+    newest = c.pid;
   }
-  return 0;
+  return newest;
 }
 
 void ProcessGroup::signal(const std::string& name, int sig) {

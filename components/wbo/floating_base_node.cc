@@ -34,6 +34,27 @@
 /// integral starts there. (The ID model's h and COM offset come later, at
 /// rest under the optimizer: humanoid_id_main.cc.)
 ///
+/// Supervision (runtime/peer_health.h, docs/SUPERVISION.md): an input whose
+/// producers the supervisor reports dead is not waited for —
+///   no dynamics  -> hold: the posture PD about q⁰ with its last gains and
+///                   the last static holding torque, on the sim's joint
+///                   state (`state_topic`), τ = τ_hold + K_P (q⁰ − q) − K_D q̇;
+///   no balance   -> the desired COP at the centre of the feet;
+///   no reference -> the last one held.
+/// Such cycles are counted (printed at exit; ContactForces flags bit 1) and
+/// the status flag kDegraded is set while they last. In `sync = latest` an
+/// input more than `stale_cycles` older than the cycle is treated alike.
+/// An instance whose first cycle comes after `rejoin_time` s of sim time
+/// joins a running loop (a restart). Everything keyed on sim time is keyed
+/// on its own first cycle: q⁰ and the posture gains are taken there, eq.
+/// (16)'s initial COPs are measured there, eq. (17)'s integral starts from
+/// zero there, and `rejoin = blend` (default) runs the posture PD and the
+/// 2 s blend from there, as at a start — the posture PD about the pose of
+/// that moment is what stood the robot up at t = 0. `rejoin = direct`
+/// commands the optimizer's τ_J from the first cycle instead (closer to
+/// what the dead instance sent; it made the stand fall once in four runs,
+/// docs/SUPERVISION.md).
+///
 /// A failed solve (singular J_c, non-finite input, infeasible QP) sends the
 /// PD posture command instead, counted as rejected and flagged in
 /// contact_forces; nothing non-finite is ever sent. Commands are clamped to
@@ -52,6 +73,7 @@
 #include "components/runtime/async_writer.h"
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
+#include "components/runtime/peer_health.h"
 #include "components/whole_body/contact_qp.h"
 #include "components/whole_body/floating_base_wbo.h"
 #include "components/whole_body/tracking.h"
@@ -104,12 +126,26 @@ void run_floating_base(runtime::Node& node) {
   qo.min_normal_force = p.get_double("min_normal_force", 10.0, 0.0, 1e4);
   qo.torque_limit = Eigen::Map<const Eigen::VectorXd>(tau_max.data(), nj);
   const int expect_forces_readers = static_cast<int>(p.get_int("expect_forces_readers", 0, 0, 64));
-  auto dyn_in = node.reader<msg::DynamicsTerms>(p.get_string("dynamics_topic", "dynamics"),
-                                                runtime::qos::kControl);
-  auto bal_in = node.reader<msg::BalanceCommand>(p.get_string("balance_topic", "balance"),
-                                                 runtime::qos::kControl);
-  auto ref_in = node.reader<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
-                                                  runtime::qos::kControl);
+  const auto stale_cycles = static_cast<std::uint64_t>(p.get_int("stale_cycles", 20, 1, 1'000'000));
+  const double rejoin_time = p.get_double("rejoin_time", 0.1, 0.0, 1e6);
+  const bool rejoin_direct = p.get_choice("rejoin", "blend", {"blend", "direct"}) == "direct";
+  const std::string dyn_topic = p.get_string("dynamics_topic", "dynamics");
+  const std::string bal_topic = p.get_string("balance_topic", "balance");
+  const std::string ref_topic = p.get_string("reference_topic", "reference");
+  auto dyn_in = node.reader<msg::DynamicsTerms>(dyn_topic, runtime::qos::kControl);
+  auto bal_in = node.reader<msg::BalanceCommand>(bal_topic, runtime::qos::kControl);
+  auto ref_in = node.reader<msg::ReferenceSample>(ref_topic, runtime::qos::kControl);
+  // The sim's state, served only while the dynamics are missing (hold) —
+  // if the graph wires it: <input topic="joint_state" type="JointState"
+  // optional="true"/>. Without it there is no hold: the optimizer waits.
+  const std::string state_topic = p.get_string("state_topic", "joint_state");
+  std::unique_ptr<runtime::Reader<msg::JointState>> state_in;
+  {
+    const auto& self = node.graph().component(node.name());
+    const bool wired = std::any_of(self.inputs.begin(), self.inputs.end(),
+                                   [&](const runtime::PortSpec& in) { return in.topic == state_topic; });
+    if (wired) state_in = node.reader<msg::JointState>(state_topic, runtime::qos::kControl);
+  }
   auto cmd_out = std::make_unique<runtime::AsyncWriter<msg::TorqueCommand>>(
       node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
   auto forces_out = std::make_unique<runtime::AsyncWriter<msg::ContactForces>>(
@@ -126,6 +162,11 @@ void run_floating_base(runtime::Node& node) {
     p.reject_component(std::string("floating_base: ") + e.what());
   }
   p.finish();
+  runtime::PeerHealth health(node);
+  const std::uint64_t stale = lockstep ? 0 : stale_cycles;
+  const int h_dyn = health.watch(dyn_topic, stale);
+  const int h_bal = health.watch(bal_topic, stale);
+  const int h_ref = health.watch(ref_topic, stale);
 
   node.require(*dyn_in, 1, "reader");
   node.require(*bal_in, 1, "reader");
@@ -149,11 +190,18 @@ void run_floating_base(runtime::Node& node) {
   Eigen::VectorXd jdot_u = Eigen::VectorXd::Zero(12);
   Eigen::VectorXd q0 = Eigen::VectorXd::Zero(nj);
   Eigen::VectorXd tau_pd = Eigen::VectorXd::Zero(nj), tau = Eigen::VectorXd::Zero(nj);
+  Eigen::VectorXd tau_hold = Eigen::VectorXd::Zero(nj);  // the last static holding torque
   const whole_body::PostureBlend blend(blend_time);
   runtime::InputWait wait(node.shutdown_guard());
   wait.attach(*dyn_in);
   wait.attach(*bal_in);
   wait.attach(*ref_in);
+  if (state_in) wait.attach(*state_in);
+  wait.attach(*health.events());  // a producer's death wakes a waiting cycle
+  runtime::PendingSample<msg::JointState> state;
+  msg::ReferenceSample last_ref{};
+  bool have_last_ref = false, degraded_now = false, rejoined = false;
+  std::uint64_t degraded_cycles = 0, degraded_episodes = 0, held_cycles = 0;
   runtime::CycleBuffer<msg::BalanceCommand> bals;
   runtime::CycleBuffer<msg::ReferenceSample> refs;
   msg::BalanceCommand bal_sample{};
@@ -188,8 +236,52 @@ void run_floating_base(runtime::Node& node) {
         jtf += d.contact_jacobian()[static_cast<std::size_t>(row * nu + 6 + j)] * fbar[row];
       }
       const double hold = d.gravity()[u + 6] - jtf;
+      tau_hold[j] = hold;
       tau_pd[j] = hold + kp_pd[u] * (q0[j] - d.joint_position()[u]) - kd_pd[u] * d.velocity()[u + 6];
     }
+  };
+
+  constexpr unsigned kNoDyn = 1u, kNoBal = 2u, kNoRef = 4u;
+  auto note_degraded = [&](unsigned degraded) {
+    if (degraded != 0) ++degraded_cycles;
+    if ((degraded != 0) != degraded_now) {
+      degraded_now = degraded != 0;
+      if (degraded_now) ++degraded_episodes;
+      node.set_flags(degraded_now ? node.flags() | runtime::status_flags::kDegraded
+                                  : node.flags() & ~runtime::status_flags::kDegraded);
+      node.publish_status();  // the change is news now, not a status period later
+    }
+  };
+  // No dynamics: the posture PD about q⁰ with the last gains and the last
+  // holding torque, on the sim's own joint state.
+  auto serve_hold = [&](const msg::JointState& st) {
+    const auto t0 = monotonic_ns();
+    if (st.n_joints() != n || !control::all_finite(st.position().data(), n) ||
+        !control::all_finite(st.velocity().data(), n)) {
+      node.count_rejected();
+      return;
+    }
+    for (int j = 0; j < nj; ++j) {
+      const auto u = static_cast<std::size_t>(j);
+      const double v = tau_hold[j] + kp_pd[u] * (q0[j] - st.position()[u]) - kd_pd[u] * st.velocity()[u];
+      cmd.torque()[u] = std::clamp(std::isfinite(v) ? v : 0.0, -tau_max[u], tau_max[u]);
+    }
+    cmd.cycle(st.cycle());
+    cmd.sim_time(st.sim_time());
+    cmd.source_stamp_ns(st.stamp_ns());
+    cmd.stamp_ns(monotonic_ns());
+    cmd_out->write(cmd);
+    cf.flags(runtime::kCycleDegraded);
+    cf.blend(0.0);
+    cf.cycle(st.cycle());
+    cf.sim_time(st.sim_time());
+    cf.stamp_ns(monotonic_ns());
+    forces_out->write(cf);
+    t_prev = st.sim_time();
+    ++held_cycles;
+    note_degraded(kNoDyn);
+    const auto t1 = monotonic_ns();
+    node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
   };
 
   while (node.ok()) {
@@ -197,15 +289,56 @@ void run_floating_base(runtime::Node& node) {
       node.tick();
       continue;
     }
-    while (bal_in->take(bal_sample)) bals.store(bal_sample);
-    while (ref_in->take(ref_sample)) refs.store(ref_sample);
+    health.update();
+    while (bal_in->take(bal_sample)) {
+      bals.store(bal_sample);
+      health.saw(h_bal, bal_sample.cycle());
+    }
+    while (ref_in->take(ref_sample)) {
+      refs.store(ref_sample);
+      health.saw(h_ref, ref_sample.cycle());
+    }
     node.count_missed(dyn.drain(*dyn_in));
-    if (!dyn.pending()) continue;
+    if (state_in) state.drain(*state_in);  // only served while the dynamics are missing
+    if (dyn.pending()) health.saw(h_dyn, dyn.get().cycle());
+    if (!dyn.pending()) {
+      if (state.pending() && !first &&
+          (!health.live(h_dyn) || !health.fresh(h_dyn, state.get().cycle()))) {
+        if (state.get().cycle() == cmd.cycle()) {
+          cmd.stamp_ns(monotonic_ns());  // a re-sent state: the same command
+          cmd_out->write(cmd);
+        } else {
+          serve_hold(state.get());
+        }
+        state.clear();
+      }
+      continue;
+    }
     const msg::DynamicsTerms& d = dyn.get();
+    if (!first && d.cycle() < cmd.cycle()) {
+      // Older than a cycle already served (held): the sim is past it.
+      node.count_late();
+      dyn.clear();
+      continue;
+    }
+    unsigned degraded = 0;
     const msg::BalanceCommand* bal = bals.match(d.cycle(), lockstep);
+    if (bal == nullptr || !health.fresh(h_bal, d.cycle())) {
+      if (bal == nullptr && health.live(h_bal)) continue;  // wait for it
+      bal = nullptr;  // the COP at the centre of the feet
+      degraded |= kNoBal;
+    }
     const msg::ReferenceSample* r = refs.match(d.cycle(), lockstep);
-    if (bal == nullptr || r == nullptr) continue;
-    if (!lockstep && (bal->cycle() != d.cycle() || r->cycle() != d.cycle())) node.count_late();
+    if (r == nullptr) {
+      if (health.live(h_ref) || !have_last_ref) continue;  // wait for it
+      r = &last_ref;  // hold the last one
+      degraded |= kNoRef;
+    } else if (!health.fresh(h_ref, d.cycle())) {
+      degraded |= kNoRef;  // stale (real time): the newest is held
+    }
+    if (!lockstep && degraded == 0 && (bal->cycle() != d.cycle() || r->cycle() != d.cycle())) {
+      node.count_late();
+    }
     dyn.clear();
     if (!first && d.cycle() == cmd.cycle()) {
       // A re-sent cycle: the same command again (the integral of eq. (17)
@@ -219,7 +352,8 @@ void run_floating_base(runtime::Node& node) {
         !control::all_finite(d.joint_position().data(), n) ||
         !control::all_finite(d.velocity().data(), static_cast<std::size_t>(nu)) ||
         !control::all_finite(r->position().data(), n) || !control::all_finite(r->velocity().data(), n) ||
-        !control::all_finite(r->acceleration().data(), n) || !control::all_finite(bal->cop().data(), 2)) {
+        !control::all_finite(r->acceleration().data(), n) ||
+        (bal != nullptr && !control::all_finite(bal->cop().data(), 2))) {
       node.count_rejected();  // no command: the sim's watchdog decides
       continue;
     }
@@ -231,6 +365,13 @@ void run_floating_base(runtime::Node& node) {
     for (int i = 0; i < nu; ++i) cur.velocity[i] = d.velocity()[static_cast<std::size_t>(i)];
     if (first) {
       t_first = t_prev = d.sim_time();
+      if (t_first > rejoin_time) {
+        rejoined = rejoin_direct;
+        std::printf("wbo '%s': first cycle %llu at t = %.3f s: joining a running loop (%s)\n",
+                    node.name().c_str(), static_cast<unsigned long long>(d.cycle()), t_first,
+                    rejoin_direct ? "the optimizer at once" : "posture PD, then the blend");
+        std::fflush(stdout);
+      }
       q0 = cur.joint_positions;
       for (int j = 0; j < nj; ++j) {
         const double mjj = d.mass_matrix()[static_cast<std::size_t>((6 + j) * nu + 6 + j)];
@@ -248,7 +389,7 @@ void run_floating_base(runtime::Node& node) {
         qp->set_foot_yaw(yaw);
       }
     }
-    if (!started && d.sim_time() - t_first >= blend_start - 1e-9) {
+    if (!started && (rejoined || d.sim_time() - t_first >= blend_start - 1e-9)) {
       // The optimizer takes over from here: eq. (16)'s initial foot COPs
       // are the measured ones of this moment, at rest under the posture
       // controller, and eq. (17)'s integral starts from zero.
@@ -290,8 +431,12 @@ void run_floating_base(runtime::Node& node) {
       for (int k = 0; k < 3; ++k) in.contact_points(k, f) = d.contact_point()[static_cast<std::size_t>(3 * f + k)];
     }
     for (int i = 0; i < 12; ++i) in.measured_wrenches[i] = d.measured_wrench()[static_cast<std::size_t>(i)];
-    in.desired_cop = Eigen::Vector2d(bal->cop()[0], bal->cop()[1]);
-    in.dt = first || !started ? 0.0 : d.sim_time() - t_prev;
+    if (bal != nullptr) {
+      in.desired_cop = Eigen::Vector2d(bal->cop()[0], bal->cop()[1]);
+    } else {
+      in.desired_cop = 0.5 * (in.contact_points.col(0) + in.contact_points.col(1)).head<2>();
+    }
+    in.dt = first || !started ? 0.0 : std::max(0.0, d.sim_time() - t_prev);
     posture(d);
     in.fallback_torque = tau_pd;
     const whole_body::WboStatus status = use_qp ? qp->solve(in, out) : wbo->solve(in, out);
@@ -304,7 +449,8 @@ void run_floating_base(runtime::Node& node) {
                      static_cast<unsigned long long>(failures));
       }
     }
-    const double tb = d.sim_time() - t_first - blend_start;
+    // A rejoining instance is past the blend from its first cycle.
+    const double tb = rejoined ? blend_time + 1.0 : d.sim_time() - t_first - blend_start;
     const double s = blend.weight(tb);
     blend.blend(tb, tau_pd, failed ? tau_pd : out.joint_torque, tau);
     for (int j = 0; j < nj; ++j) {
@@ -343,14 +489,24 @@ void run_floating_base(runtime::Node& node) {
     cf.cop_measured({cop_meas.x(), cop_meas.y()});
     cf.blend(s);
     cf.cost(std::isfinite(out.objective) ? out.objective : 0.0);
-    cf.flags(failed ? msg::kWboFallback : 0u);
+    cf.flags((failed ? msg::kWboFallback : 0u) | (degraded != 0 ? runtime::kCycleDegraded : 0u));
     cf.cycle(d.cycle());
     cf.sim_time(d.sim_time());
     cf.stamp_ns(monotonic_ns());
     forces_out->write(cf);
+    if ((degraded & kNoRef) == 0) {
+      last_ref = *r;
+      have_last_ref = true;
+    }
+    note_degraded(degraded);
     const auto t1 = monotonic_ns();
     node.cycle_done(d.cycle(), d.sim_time(), t1 - t0, t1 - d.source_stamp_ns());
   }
+  std::printf("wbo '%s': %llu cycles degraded in %llu episodes (%llu held without dynamics)\n",
+              node.name().c_str(), static_cast<unsigned long long>(degraded_cycles),
+              static_cast<unsigned long long>(degraded_episodes),
+              static_cast<unsigned long long>(held_cycles));
+  std::fflush(stdout);
 }
 
 }  // namespace skinwbc::wbo

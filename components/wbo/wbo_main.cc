@@ -19,7 +19,17 @@
 /// References are joined to states by cycle. In `sync = lockstep` the
 /// command for cycle k waits for the reference of cycle k (deterministic);
 /// in `sync = latest` it uses the reference of cycle k if it is there, else
-/// the newest older one, counted as late. A state with NaN/Inf or the wrong joint
+/// the newest older one, counted as late.
+///
+/// Supervision (runtime/peer_health.h, docs/SUPERVISION.md): an input whose
+/// producers the supervisor reports dead (transitively) is not waited for:
+/// no tau_cm -> PD+ID, no tau_id -> PD only, no reference -> the last one
+/// held. Such a cycle is counted as degraded (printed at exit, ControlTerms
+/// flags bit 1) and the status flag kDegraded is set while it lasts. In
+/// `sync = latest` an input whose newest sample is more than `stale_cycles`
+/// older than the served cycle is degraded the same way. While the producer
+/// lives, lock-step waits for it as before, so a run stays deterministic.
+/// A state with NaN/Inf or the wrong joint
 /// count is rejected and counted; no command is sent for it, so the sim's
 /// watchdog decides. The command is clamped to ±tau_max and checked finite.
 #include <algorithm>
@@ -34,6 +44,7 @@
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
+#include "components/runtime/peer_health.h"
 #include "components/wbo/floating_base_node.h"
 
 using namespace skinwbc;
@@ -87,6 +98,8 @@ int main(int argc, char** argv) {
     constexpr std::size_t kMaxExperts = 8;
     const auto n_experts = static_cast<std::size_t>(p.get_int("n_experts", 1, 1, kMaxExperts));
     const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
+    // Real-time mode: an input this many cycles older than the state is stale.
+    const auto stale_cycles = static_cast<std::uint64_t>(p.get_int("stale_cycles", 20, 1, 1'000'000));
     const auto kp = p.require_vector("kp", n, 0.0, 1e4);
     const auto kd = p.require_vector("kd", n, 0.0, 1e3);
     const auto tau_max = p.require_vector("tau_max", n, 0.0, 1e4);
@@ -99,8 +112,8 @@ int main(int argc, char** argv) {
     const int terms_readers = static_cast<int>(p.get_int("expect_terms_readers", 0, 0, 64));
     auto state_in = node.reader<msg::JointState>(p.get_string("state_topic", "joint_state"),
                                                  runtime::qos::kControl);
-    auto ref_in = node.reader<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
-                                                    runtime::qos::kControl);
+    const std::string ref_topic = p.get_string("reference_topic", "reference");
+    auto ref_in = node.reader<msg::ReferenceSample>(ref_topic, runtime::qos::kControl);
     // Fast DDS's write allocates; the control thread hands the command over.
     auto cmd_out = std::make_unique<runtime::AsyncWriter<msg::TorqueCommand>>(
         node.participant(), p.get_string("command_topic", "torque_command"), runtime::qos::kControl);
@@ -112,16 +125,17 @@ int main(int argc, char** argv) {
           node.participant(), p.get_string("terms_topic", "control_terms"), runtime::qos::kControl);
     }
     std::unique_ptr<runtime::Reader<msg::ContactTorque>> cm_in;
-    if (with_cm) {
-      cm_in = node.reader<msg::ContactTorque>(p.get_string("tau_cm_topic", "tau_cm"),
-                                              runtime::qos::kControl);
-    }
+    const std::string cm_topic = p.get_string("tau_cm_topic", "tau_cm");
+    if (with_cm) cm_in = node.reader<msg::ContactTorque>(cm_topic, runtime::qos::kControl);
     std::unique_ptr<runtime::Reader<msg::JointTorques>> id_in;
-    if (with_id) {
-      id_in = node.reader<msg::JointTorques>(p.get_string("tau_id_topic", "tau_id"),
-                                             runtime::qos::kControl);
-    }
+    const std::string id_topic = p.get_string("tau_id_topic", "tau_id");
+    if (with_id) id_in = node.reader<msg::JointTorques>(id_topic, runtime::qos::kControl);
     p.finish();
+    runtime::PeerHealth health(node);
+    const std::uint64_t stale = lockstep ? 0 : stale_cycles;
+    const int h_ref = health.watch(ref_topic, stale);
+    const int h_id = health.watch(id_topic, stale);
+    const int h_cm = health.watch(cm_topic, stale);
     const control::JointPd pd(kp, kd);
     control::TrackingStats stats(n);
 
@@ -137,6 +151,7 @@ int main(int argc, char** argv) {
     runtime::InputWait wait(node.shutdown_guard());
     wait.attach(*state_in);
     wait.attach(*ref_in);
+    wait.attach(*health.events());  // a producer's death wakes a waiting cycle
     if (with_id) wait.attach(*id_in);
     runtime::CycleBuffer<msg::JointTorques> ids;
     msg::JointTorques id_sample{};
@@ -154,20 +169,32 @@ int main(int argc, char** argv) {
     bool served_any = false;
     std::uint64_t last_served = 0;
     double last_served_time = 0.0;
+    // Degraded service: the reference held, cycles counted, the status flag.
+    msg::ReferenceSample last_ref{};
+    bool have_last_ref = false, degraded_now = false;
+    std::uint64_t degraded_cycles = 0, degraded_episodes = 0;
 
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
         continue;
       }
-      while (ref_in->take(ref_in_sample)) refs.store(ref_in_sample);
+      health.update();
+      while (ref_in->take(ref_in_sample)) {
+        refs.store(ref_in_sample);
+        health.saw(h_ref, ref_in_sample.cycle());
+      }
       if (with_id) {
-        while (id_in->take(id_sample)) ids.store(id_sample);
+        while (id_in->take(id_sample)) {
+          ids.store(id_sample);
+          health.saw(h_id, id_sample.cycle());
+        }
       }
       if (with_cm) {
         while (cm_in->take(cm_sample)) {
           if (cm_sample.expert_id() < n_experts) {
             cms[cm_sample.expert_id()].store(cm_sample);
+            health.saw(h_cm, cm_sample.cycle());
           } else {
             node.count_rejected();  // an expert this optimizer was not told about
           }
@@ -184,15 +211,36 @@ int main(int argc, char** argv) {
         state.clear();
         continue;
       }
-      const msg::ReferenceSample* match = refs.match(st.cycle(), lockstep);
-      if (match == nullptr) continue;  // wait for it
-      const msg::JointTorques* tau_id = with_id ? ids.match(st.cycle(), lockstep) : nullptr;
-      if (with_id && tau_id == nullptr) continue;  // wait for it
+      // Each input: this cycle's sample; if there is none, wait for it while
+      // its producers live, else serve without it (degraded).
+      constexpr unsigned kNoRef = 1u, kNoId = 2u, kNoCm = 4u;
+      unsigned degraded = 0;
+      const std::uint64_t k = st.cycle();
+      const msg::ReferenceSample* match = refs.match(k, lockstep);
+      if (match == nullptr) {
+        if (health.live(h_ref) || !have_last_ref) continue;  // wait for it
+        match = &last_ref;  // hold the last one
+        degraded |= kNoRef;
+      } else if (!health.fresh(h_ref, k)) {
+        degraded |= kNoRef;  // stale (real time): the newest is held
+      }
+      const msg::JointTorques* tau_id = with_id ? ids.match(k, lockstep) : nullptr;
+      if (with_id && (tau_id == nullptr || !health.fresh(h_id, k))) {
+        if (tau_id == nullptr && health.live(h_id)) continue;  // wait for it
+        tau_id = nullptr;  // PD only (Calandra eq. 12 without tau_ID)
+        degraded |= kNoId;
+      }
       std::array<const msg::ContactTorque*, kMaxExperts> cm{};
       bool cm_missing = false;
       for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
-        cm[e] = cms[e].match(st.cycle(), lockstep);
-        cm_missing = cm_missing || cm[e] == nullptr;
+        cm[e] = cms[e].match(k, lockstep);
+        if (cm[e] != nullptr && health.fresh(h_cm, k)) continue;
+        if (cm[e] == nullptr && health.live(h_cm)) {
+          cm_missing = true;
+        } else {
+          cm[e] = nullptr;  // PD+ID for this cycle
+          degraded |= kNoCm;
+        }
       }
       if (cm_missing) continue;  // wait for every expert of this cycle
       const msg::ReferenceSample& ref = *match;
@@ -206,7 +254,7 @@ int main(int argc, char** argv) {
         node.count_rejected();
         continue;
       }
-      if (ref.cycle() != st.cycle()) node.count_late();
+      if (ref.cycle() != st.cycle() && (degraded & kNoRef) == 0) node.count_late();
       double* tau = cmd.torque().data();
       double* tau_pd = terms.tau_pd().data();
       double* tau_id_term = terms.tau_id().data();
@@ -225,7 +273,7 @@ int main(int argc, char** argv) {
       bool cm_bad = false;
       std::uint32_t expert_mask = 0;
       for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
-        if (cm[e]->active() == 0) continue;
+        if (cm[e] == nullptr || cm[e]->active() == 0) continue;
         if (cm[e]->n_joints() != n || !control::all_finite(cm[e]->torque().data(), n)) {
           cm_bad = true;
           break;
@@ -262,7 +310,7 @@ int main(int argc, char** argv) {
         std::copy_n(ref.acceleration().data(), n, terms.qdd_des().data());
         std::copy_n(tau, n, terms.u().data());
         terms.expert_mask(expert_mask);
-        terms.flags(clamped ? 1u : 0u);
+        terms.flags((clamped ? 1u : 0u) | (degraded != 0 ? runtime::kCycleDegraded : 0u));
         terms.stamp_ns(monotonic_ns());
         terms_out->write(terms);
       }
@@ -270,6 +318,18 @@ int main(int argc, char** argv) {
       if (st.cycle() % report_every == 0) {
         fill_report(stats, st.cycle(), st.sim_time(), report);
         report_out->write(report);
+      }
+      if (degraded != 0) ++degraded_cycles;
+      if ((degraded != 0) != degraded_now) {
+        degraded_now = degraded != 0;
+        if (degraded_now) ++degraded_episodes;
+        node.set_flags(degraded_now ? node.flags() | runtime::status_flags::kDegraded
+                                    : node.flags() & ~runtime::status_flags::kDegraded);
+        node.publish_status();  // the change is news now, not a status period later
+      }
+      if ((degraded & kNoRef) == 0) {
+        last_ref = ref;
+        have_last_ref = true;
       }
       served_any = true;
       last_served = st.cycle();
@@ -282,9 +342,11 @@ int main(int argc, char** argv) {
       fill_report(stats, last_served, last_served_time, report);
       report_out->write(report);
       report_out->flush(std::chrono::milliseconds(500));
-      std::printf("wbo '%s': tracking error over %llu cycles (sim time %.3f s)\n",
+      std::printf("wbo '%s': tracking error over %llu cycles (sim time %.3f s); %llu cycles degraded "
+                  "in %llu episodes\n",
                   node.name().c_str(), static_cast<unsigned long long>(stats.samples()),
-                  report.sim_time());
+                  report.sim_time(), static_cast<unsigned long long>(degraded_cycles),
+                  static_cast<unsigned long long>(degraded_episodes));
       std::printf("  %-16s %12s %12s %12s\n", "joint", "mean|e| deg", "rms deg", "max deg");
       for (std::size_t j = 0; j < n; ++j) {
         constexpr double kDeg = 180.0 / M_PI;
