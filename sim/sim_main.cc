@@ -114,8 +114,19 @@ struct ArmIo : RobotIo<sim::ArmHardware> {
     cycle_start_ns = last_publish_ns;
     if (skin != nullptr) publish_sensors();
   }
+  // This cycle's sensor samples again, with the state (lock-step re-send):
+  // the chain skin/F-T reader -> gating -> experts is re-driven too, so a
+  // sample a late-matching reader lost is not waited for forever.
+  void resend_sensors() {
+    if (skin == nullptr || !sensors_published) return;
+    skin_out->write(skin_frame);
+    ft_out->write(wrench);
+    if (truth_out != nullptr) truth_out->write(truth);
+  }
+  bool sensors_published = false;
   // The skin and F/T readings of this cycle, from the scene's contact.
   void publish_sensors() {
+    sensors_published = true;
     const auto& scene = hw.scene();
     const int n = std::min<int>(scene.num_obstacles(), static_cast<int>(contacts.size()));
     for (int i = 0; i < n; ++i) contacts[static_cast<std::size_t>(i)] = scene.contact(i);
@@ -230,9 +241,22 @@ struct HumanoidIo : RobotIo<sim::HumanoidHardware> {
     }
     ft.stamp_ns(monotonic_ns());
     ft_out.write(ft);
+    published = true;
     publish_truth();
     if (arm != nullptr) publish_arm_sensors();
   }
+  // This cycle's foot F/T (and forearm sensors) again, with the state
+  // (lock-step re-send): see ArmIo::resend_sensors().
+  void resend_sensors() {
+    if (!published) return;
+    ft_out.write(ft);
+    if (arm != nullptr) {
+      skin_out->write(skin_frame);
+      arm_ft_out->write(wrench);
+      contact_out->write(contact);
+    }
+  }
+  bool published = false;
   // The skin, arm F/T and contact truth of this cycle, as the arm's path
   // publishes them (the contact point is in the forearm skin frame S).
   void publish_arm_sensors() {
@@ -529,6 +553,7 @@ void run_loop(runtime::Node& node, Io& io, const LoopConfig& lc,
         next_free_run = t;
       } else if (t - io.last_publish_ns >= static_cast<std::int64_t>(resend_period * 1e9)) {
         io.resend();  // covers a peer that matched after the first write
+        io.resend_sensors();
         node.tick();
       }
     }

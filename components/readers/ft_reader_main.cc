@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
     msg::Wrench raw{}, w{};
     w.sensor_id(sensor);
     sensors::Wrench in{};
+    bool served_any = false;
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
@@ -59,6 +60,12 @@ int main(int argc, char** argv) {
         const auto t0 = monotonic_ns();
         if (raw.sensor_id() != sensor) {
           node.count_rejected();
+          continue;
+        }
+        if (served_any && raw.cycle() == w.cycle()) {
+          // A re-sent cycle (lock-step): answer again, without filtering
+          // the same sample twice.
+          out->write(w);
           continue;
         }
         for (int i = 0; i < 3; ++i) {
@@ -82,6 +89,7 @@ int main(int argc, char** argv) {
         w.sim_time(raw.sim_time());
         w.stamp_ns(monotonic_ns());
         out->write(w);
+        served_any = true;
         const auto t1 = monotonic_ns();
         node.cycle_done(raw.cycle(), raw.sim_time(), t1 - t0, t1 - raw.stamp_ns());
       }

@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
     msg::SkinFrame raw{};
     msg::SkinActivation act{};
     act.patch_id(patch);
+    bool served_any = false;
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
@@ -65,6 +66,13 @@ int main(int argc, char** argv) {
         const auto t0 = monotonic_ns();
         if (raw.patch_id() != patch) {
           node.count_rejected();
+          continue;
+        }
+        if (served_any && raw.cycle() == act.cycle()) {
+          // The sim re-sent a cycle it is still waiting on (lock-step): a
+          // consumer may have missed our answer. Answer again, unfiltered:
+          // the same frame must not move the baseline twice.
+          out->write(act);
           continue;
         }
         const auto verdict = filter.update(raw.taxels().data(), raw.n_taxels(), dt);
@@ -89,6 +97,7 @@ int main(int argc, char** argv) {
         act.max_taxel(s.max_taxel);
         act.stamp_ns(monotonic_ns());
         out->write(act);
+        served_any = true;
         const auto t1 = monotonic_ns();
         node.cycle_done(raw.cycle(), raw.sim_time(), t1 - t0, t1 - raw.stamp_ns());
       }
