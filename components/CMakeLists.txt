@@ -22,7 +22,8 @@ target_link_libraries(skinwbc_runtime PUBLIC skinwbc_msgs fastrtps fastcdr tinyx
 add_library(skinwbc_launcher STATIC
   launcher/process_group.cc
   launcher/graph_runner.cc
-  launcher/graph_edit.cc)
+  launcher/graph_edit.cc
+  launcher/events.cc)
 skinwbc_target_defaults(skinwbc_launcher)
 target_link_libraries(skinwbc_launcher PUBLIC skinwbc_runtime)
 
@@ -110,3 +111,13 @@ skinwbc_target_defaults(skinwbc_train)
 target_link_libraries(skinwbc_train PRIVATE skinwbc_tools skinwbc_gp skinwbc_gating skinwbc_recording skinwbc_experiment_analysis skinwbc_id
   CLI11::CLI11)
 add_subdirectory(experiment)
+
+# -- the `skinwbc` command line and the deploy/swap/supervision parts ---------
+# Each part lives in its own cmake file (components/cmake/<part>.cmake) that
+# adds its sources and defines its library; `skinwbc` links what is there.
+add_executable(skinwbc cli/skinwbc_main.cc)
+skinwbc_target_defaults(skinwbc)
+target_link_libraries(skinwbc PRIVATE skinwbc_launcher)
+foreach(part graph_check swap supervision observe multihost deploy)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/${part}.cmake OPTIONAL)
+endforeach()

@@ -85,3 +85,8 @@ add_dependencies(humanoid_test skinwbc_record skinwbc_humanoid_id skinwbc_balanc
 skinwbc_integration_test(calandra_graph_test skinwbc_experiment_runs)
 target_compile_definitions(calandra_graph_test PRIVATE
   SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS="${SKINWBC_SOURCE_DEPLOY_DIR}")
+
+# Deploy, swap, supervision and multi-host tests: one cmake file per part.
+foreach(part graph_check swap supervision observe multihost deploy)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/${part}.cmake OPTIONAL)
+endforeach()

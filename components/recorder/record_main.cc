@@ -7,7 +7,9 @@
 /// Parameters:
 ///   out            run directory, created (with parents) if missing
 ///   topics         comma list of topic:Type, e.g.
-///                  "joint_state:JointState,control_terms:ControlTerms"
+///                  "joint_state:JointState,control_terms:ControlTerms";
+///                  each must be one of the component's <input>s in the
+///                  graph (docs/GRAPHS.md). Default: all of its <input>s
 ///   overwrite      replace a recording already in `out`            (false)
 ///   poll_period    s, how often the writer thread empties the queues (0.01)
 ///   flush_period   s, how often samples are written through to the files,
@@ -46,6 +48,7 @@
 #include <vector>
 
 #include "components/recorder/recording.h"
+#include "components/recorder/topic_recorder.h"
 #include "components/runtime/clock.h"
 #include "components/runtime/inbox.h"
 #include "components/runtime/node.h"
@@ -55,113 +58,12 @@ using runtime::monotonic_ns;
 
 namespace {
 
-/// 2048 samples: two seconds of a 1 kHz topic between two polls of the
-/// writer thread before the ring drops the oldest (counted).
-constexpr std::size_t kInboxCapacity = 2048;
-
-// Periodic reports go on the status QoS (TRANSIENT_LOCAL), everything else
-// is per-cycle control data.
-template <typename T>
-const char* qos_of() {
-  if constexpr (std::is_same_v<T, msg::ComponentStatus> || std::is_same_v<T, msg::TrackingReport>)
-    return runtime::qos::kStatus;
-  else
-    return runtime::qos::kControl;
-}
-
-class TopicRecorder {
- public:
-  virtual ~TopicRecorder() = default;
-  /// Take everything queued and append it to the file; returns how many
-  /// samples were written. `newest` gets the latest written cycle/sim time.
-  virtual std::size_t drain(std::uint64_t& newest_cycle, double& newest_time) = 0;
-  virtual void flush() = 0;
-  /// Stop reading, write what is queued, close the file.
-  virtual void finish() = 0;
-  virtual recording::TopicSummary summary() const = 0;
-  virtual std::uint64_t gaps() const = 0;
-};
-
-template <typename T>
-class TypedRecorder final : public TopicRecorder {
- public:
-  TypedRecorder(runtime::Participant& p, const std::string& topic, const std::string& dir)
-      : layout_(recording::layout_of<T>()),
-        topic_(topic),
-        file_(recording::topic_file(dir, topic), layout_, topic),
-        inbox_(std::make_unique<runtime::Inbox<T, kInboxCapacity>>(p, topic, qos_of<T>())) {}
-
-  std::size_t drain(std::uint64_t& newest_cycle, double& newest_time) override {
-    if (!inbox_) return 0;
-    std::size_t n = 0;
-    while (inbox_->take(sample_)) {
-      const std::uint64_t cycle = sample_.cycle();
-      if (layout_.per_cycle) {
-        const auto v = tracker_.observe(layout_.source(&sample_), cycle);
-        if (v == recording::CycleTracker::Verdict::kDuplicate) continue;  // a re-send
-      } else {
-        range_.observe(0, cycle);  // first/last only
-      }
-      file_.append(sample_);
-      newest_cycle = cycle;
-      newest_time = sample_.sim_time();
-      ++n;
-    }
-    return n;
-  }
-  void flush() override { file_.flush(); }
-  void finish() override {
-    std::uint64_t c = 0;
-    double t = 0.0;
-    if (inbox_) inbox_->stop_listening();
-    drain(c, t);
-    dropped_ = inbox_ ? inbox_->dropped() : dropped_;
-    inbox_.reset();  // deletes the reader: no callback runs after this
-    file_.close();
-  }
-  recording::TopicSummary summary() const override {
-    recording::TopicSummary s;
-    s.topic = topic_;
-    s.type = layout_.name;
-    s.file = topic_ + recording::kFileExtension;
-    s.samples = file_.count();
-    const auto& t = layout_.per_cycle ? tracker_ : range_;
-    s.first_cycle = t.any() ? t.first_cycle() : 0;
-    s.last_cycle = t.any() ? t.last_cycle() : 0;
-    s.per_cycle = layout_.per_cycle;
-    if (layout_.per_cycle) {
-      s.gaps = tracker_.gaps();
-      s.duplicates = tracker_.duplicates();
-      s.backwards = tracker_.backwards();
-    }
-    s.dropped = inbox_ ? inbox_->dropped() : dropped_;
-    return s;
-  }
-  std::uint64_t gaps() const override { return layout_.per_cycle ? tracker_.gaps() : 0; }
-
- private:
-  const recording::TypeLayout& layout_;
-  std::string topic_;
-  recording::RecordingWriter file_;
-  std::unique_ptr<runtime::Inbox<T, kInboxCapacity>> inbox_;
-  recording::CycleTracker tracker_, range_;
-  std::uint64_t dropped_ = 0;
-  T sample_{};
-};
+using recording::TopicRecorder;
+using recording::valid_topic_name;
 
 struct TopicSpec {
   std::string topic, type;
 };
-
-bool valid_topic_name(const std::string& t) {
-  if (t.empty() || t.size() >= recording::kTopicNameSize) return false;
-  for (char c : t) {
-    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-                    c == '_' || c == '-' || c == '.';
-    if (!ok) return false;
-  }
-  return true;
-}
 
 std::vector<TopicSpec> parse_topics(runtime::ParamSet& p, const std::string& list) {
   std::vector<TopicSpec> out;
@@ -197,17 +99,7 @@ std::vector<TopicSpec> parse_topics(runtime::ParamSet& p, const std::string& lis
 
 std::unique_ptr<TopicRecorder> make_recorder(runtime::Participant& part, const TopicSpec& s,
                                              const std::string& dir) {
-  std::unique_ptr<TopicRecorder> r;
-  recording::for_each_type([&](auto tag) {
-    using T = typename decltype(tag)::type;
-    if (r == nullptr && s.type == recording::layout_of<T>().name) {
-      // A recording's type names are the DDS type names.
-      if (recording::layout_of<T>().name != runtime::MsgTraits<T>::kName)
-        throw std::logic_error("recording layout " + s.type + " is for DDS type " + runtime::MsgTraits<T>::kName);
-      r = std::make_unique<TypedRecorder<T>>(part, s.topic, dir);
-    }
-  });
-  return r;
+  return recording::make_topic_recorder(part, s.topic, s.type, nullptr, dir);
 }
 
 std::int64_t unix_ns() {
@@ -223,7 +115,14 @@ int main(int argc, char** argv) {
     auto& p = node.params();
     const std::string dir = p.get_string("out", "");
     if (dir.empty()) p.reject("out", "a run directory (created if missing)");
-    const auto topics = parse_topics(p, p.get_string("topics", ""));
+    // Default: every topic the graph declares as this component's <input>
+    // (the wiring refuses a reader of anything else; graph_edit.h's
+    // add_recorder declares them).
+    std::string declared;
+    for (const auto& in : node.spec().inputs) {
+      declared += (declared.empty() ? "" : ",") + in.topic + ":" + in.type;
+    }
+    const auto topics = parse_topics(p, p.get_string("topics", declared));
     const bool overwrite = p.get_bool("overwrite", false);
     const double poll_s = p.get_double("poll_period", 0.01, 1e-4, 1.0);
     const double flush_s = p.get_double("flush_period", 0.5, 1e-3, 3600.0);
@@ -269,7 +168,7 @@ int main(int argc, char** argv) {
       std::size_t n = 0;
       std::uint64_t cycle = 0;
       double sim_time = 0.0;
-      for (auto& r : recorders) n += r->drain(cycle, sim_time);
+      for (auto& r : recorders) n += r->drain(&cycle, &sim_time);
       std::uint64_t gaps = 0;
       for (auto& r : recorders) gaps += r->gaps();
       if (gaps > gaps_reported) {
