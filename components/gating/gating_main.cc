@@ -28,6 +28,7 @@
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
+#include "components/runtime/swap.h"
 
 using namespace skinwbc;
 using runtime::monotonic_ns;
@@ -83,8 +84,7 @@ int main(int argc, char** argv) {
     auto skin_in = node.reader<msg::SkinActivation>(p.get_string("skin_topic", "skin"), runtime::qos::kControl);
     auto ft_in = node.reader<msg::Wrench>(p.get_string("ft_topic", "ft"), runtime::qos::kControl);
     const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 0, 64));
-    auto out = std::make_unique<runtime::AsyncWriter<msg::ExpertActivation>>(
-        node.participant(), p.get_string("experts_topic", "experts"), runtime::qos::kControl);
+    auto out = std::make_unique<runtime::SlotOutput<msg::ExpertActivation>>(node, p.get_string("experts_topic", "experts"));
     p.finish();
 
     node.require(*skin_in, 1, "reader");
@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
     msg::ExpertActivation ea{};
     ea.n_experts(static_cast<std::uint32_t>(classifier->num_experts()));
     std::vector<double> act(n_taxels, 0.0);
+    bool served_any = false;
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
@@ -124,6 +125,13 @@ int main(int argc, char** argv) {
           node.count_rejected();
           continue;
         }
+        if (served_any && s.cycle() == ea.cycle()) {
+          // Re-sent upstream (lock-step): answer again; classifying the
+          // same sample twice would advance the debouncing.
+          out->write(ea);
+          continue;
+        }
+        if (queued > 0 && queue[(head + queued - 1) % kQueue].cycle() == s.cycle()) continue;  // re-sent, queued
         if (queued == kQueue) {  // 64 cycles behind: the oldest is given up
           head = (head + 1) % kQueue;
           --queued;
@@ -165,6 +173,7 @@ int main(int argc, char** argv) {
           ea.sim_time(sk.sim_time());
           ea.stamp_ns(monotonic_ns());
           out->write(ea);
+          served_any = true;
           const auto t1 = monotonic_ns();
           node.cycle_done(sk.cycle(), sk.sim_time(), t1 - t0, t1 - sk.stamp_ns());
         }

@@ -21,6 +21,7 @@
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
+#include "components/runtime/swap.h"
 
 using namespace skinwbc;
 using runtime::monotonic_ns;
@@ -48,8 +49,7 @@ int main(int argc, char** argv) {
     auto ft_in = node.reader<msg::Wrench>(p.get_string("ft_topic", "ft"), runtime::qos::kControl);
     auto gate_in = node.reader<msg::ExpertActivation>(p.get_string("experts_topic", "experts"),
                                                       runtime::qos::kControl);
-    auto out = std::make_unique<runtime::AsyncWriter<msg::ContactTorque>>(
-        node.participant(), p.get_string("tau_cm_topic", "tau_cm"), runtime::qos::kControl);
+    auto out = std::make_unique<runtime::SlotOutput<msg::ContactTorque>>(node, p.get_string("tau_cm_topic", "tau_cm"));
     p.finish();
 
     node.require(*state_in, 1, "reader");

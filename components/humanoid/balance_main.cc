@@ -27,6 +27,7 @@
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
+#include "components/runtime/swap.h"
 
 using namespace skinwbc;
 using runtime::monotonic_ns;
@@ -70,8 +71,7 @@ int main(int argc, char** argv) {
     const bool clamp = p.get_bool("clamp_cop", true);
     const auto box = p.get_vector("cop_box", {-0.08, -0.12, 0.10, 0.12}, 4, -2.0, 2.0);
     auto in = node.reader<msg::DynamicsTerms>(p.get_string("dynamics_topic", "dynamics"), runtime::qos::kControl);
-    auto out = std::make_unique<runtime::AsyncWriter<msg::BalanceCommand>>(
-        node.participant(), p.get_string("balance_topic", "balance"), runtime::qos::kControl);
+    auto out = std::make_unique<runtime::SlotOutput<msg::BalanceCommand>>(node, p.get_string("balance_topic", "balance"));
     const int expect_readers = static_cast<int>(p.get_int("expect_readers", 1, 0, 64));
     p.finish();
 

@@ -35,6 +35,7 @@
 #include "components/runtime/clock.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/node.h"
+#include "components/runtime/swap.h"
 #include "sim/arm_params.h"
 #include "sim/arm_rnea.h"
 
@@ -83,8 +84,7 @@ int main(int argc, char** argv) {
                                                  runtime::qos::kControl);
     auto ref_in = node.reader<msg::ReferenceSample>(p.get_string("reference_topic", "reference"),
                                                     runtime::qos::kControl);
-    auto out = std::make_unique<runtime::AsyncWriter<msg::JointTorques>>(
-        node.participant(), p.get_string("tau_id_topic", "tau_id"), runtime::qos::kControl);
+    auto out = std::make_unique<runtime::SlotOutput<msg::JointTorques>>(node, p.get_string("tau_id_topic", "tau_id"));
     p.finish();
 
     node.require(*state_in, 1, "reader");

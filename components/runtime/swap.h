@@ -1,0 +1,244 @@
+#pragma once
+/// @file
+/// The output of a swappable component, and the component's half of a live
+/// swap.
+///
+/// A component with a `slot` in the graph writes its per-cycle output
+/// through SlotOutput. The graph gives the writer the slot's EXCLUSIVE
+/// ownership (qos::kControlExclusive) and the component's `strength`: of
+/// the writers that write, readers deliver only the strongest.
+///
+/// A live swap (run by the supervisor, components/launcher/supervisor.h):
+///  1. the replacement starts with `swap_shadow = true`: it reads the live
+///     inputs and computes every cycle, but does not write. It reads the
+///     slot's topic (the incumbent's output), compares its own output with
+///     the incumbent's of the same cycle (swap_distance below) and reports
+///     the comparison in its status (shadow_cycles, shadow_diff_max/rms);
+///  2. the supervisor picks a takeover cycle K ahead of the loop and sends
+///     a SwapCommand "take over at K" to the replacement and "retire at K"
+///     to the incumbent (topic "swap", transient local, so a late reader
+///     still gets it);
+///  3. from cycle K on the replacement writes and the incumbent does not:
+///     every cycle has exactly one output, the switch falls on a cycle
+///     boundary, and it does not depend on when DDS delivers the orders as
+///     long as both hold them before K. Should the incumbent still write K
+///     (its order late), the replacement's greater strength makes readers
+///     take the replacement's sample once it arrives;
+///  4. for `swap_blend` cycles from K the replacement adds the offset the
+///     two outputs had at the last cycle compared, fading linearly to zero
+///     (bumpless transfer: the command turns from one model's value into
+///     the other's instead of stepping);
+///  5. the supervisor stops the incumbent.
+/// The replacement's writer exists, matched and with its strength known to
+/// every reader, from its start-up: nothing about the switch waits on
+/// discovery.
+///
+/// Per cycle this allocates nothing: the orders and the incumbent's samples
+/// are taken into preallocated samples and fixed rings.
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <string>
+
+#include "components/runtime/async_writer.h"
+#include "components/runtime/cycle_buffer.h"
+#include "components/runtime/dds.h"
+#include "components/runtime/node.h"
+
+namespace skinwbc::runtime {
+
+/// ComponentStatus::swap_role.
+enum class SwapRole : unsigned {
+  kNone = 0,     // not part of a swap: commands every cycle
+  kShadow = 1,   // computing and comparing, not commanding
+  kLive = 2,     // a replacement that took over (from takeover_cycle)
+  kRetired = 3,  // an incumbent that stopped commanding (from takeover_cycle)
+};
+
+const char* to_string(SwapRole r);
+
+inline constexpr const char* kSwapShadowParam = "swap_shadow";
+inline constexpr const char* kSwapBlendParam = "swap_blend";  // cycles of bumpless transfer
+inline constexpr unsigned kSwapTakeOver = 1;  // SwapCommand::action
+inline constexpr unsigned kSwapRetire = 2;
+
+/// How far two outputs of the same cycle are apart, in the output's own
+/// unit: N m for torques, m for a COP, experts for an activation.
+inline double swap_distance(const msg::JointTorques& a, const msg::JointTorques& b) {
+  double d = 0.0;
+  const auto n = std::min<std::uint32_t>(std::max(a.n_joints(), b.n_joints()), msg::kMaxJoints);
+  for (std::uint32_t j = 0; j < n; ++j) d = std::max(d, std::abs(a.torque()[j] - b.torque()[j]));
+  return d;
+}
+inline double swap_distance(const msg::ContactTorque& a, const msg::ContactTorque& b) {
+  // What reaches the command: an inactive expert contributes nothing (eq. 6).
+  double d = 0.0;
+  const auto n = std::min<std::uint32_t>(std::max(a.n_joints(), b.n_joints()), msg::kMaxJoints);
+  for (std::uint32_t j = 0; j < n; ++j) {
+    const double ta = a.active() ? a.torque()[j] : 0.0;
+    const double tb = b.active() ? b.torque()[j] : 0.0;
+    d = std::max(d, std::abs(ta - tb));
+  }
+  return d;
+}
+inline double swap_distance(const msg::ExpertActivation& a, const msg::ExpertActivation& b) {
+  return static_cast<double>(__builtin_popcount(a.mask() ^ b.mask()));
+}
+inline double swap_distance(const msg::BalanceCommand& a, const msg::BalanceCommand& b) {
+  return std::max(std::abs(a.cop()[0] - b.cop()[0]), std::abs(a.cop()[1] - b.cop()[1]));
+}
+
+/// Bumpless transfer (`swap_blend` cycles): for a while after the takeover
+/// the replacement adds the offset the two outputs had at the last cycle
+/// compared in shadow, fading linearly to zero, so the consumer sees the
+/// incumbent's value turn into the replacement's instead of a step.
+/// `w` is the weight of the offset, 1 → 0. Discrete outputs do not blend.
+inline void swap_blend(msg::JointTorques& out, const msg::JointTorques& inc, const msg::JointTorques& own,
+                       double w) {
+  const auto n = std::min<std::uint32_t>(out.n_joints(), msg::kMaxJoints);
+  for (std::uint32_t j = 0; j < n; ++j) out.torque()[j] += w * (inc.torque()[j] - own.torque()[j]);
+}
+inline void swap_blend(msg::ContactTorque& out, const msg::ContactTorque& inc, const msg::ContactTorque& own,
+                       double w) {
+  const auto n = std::min<std::uint32_t>(out.n_joints(), msg::kMaxJoints);
+  bool any = out.active() != 0;
+  for (std::uint32_t j = 0; j < n; ++j) {
+    const double mine = out.active() ? out.torque()[j] : 0.0;
+    const double offset = (inc.active() ? inc.torque()[j] : 0.0) - (own.active() ? own.torque()[j] : 0.0);
+    out.torque()[j] = mine + w * offset;
+    any = any || out.torque()[j] != 0.0;
+  }
+  out.active(any ? 1u : 0u);  // what reaches the command is the blended torque
+}
+inline void swap_blend(msg::BalanceCommand& out, const msg::BalanceCommand& inc, const msg::BalanceCommand& own,
+                       double w) {
+  for (int i = 0; i < 2; ++i) out.cop()[i] += w * (inc.cop()[i] - own.cop()[i]);
+}
+inline void swap_blend(msg::ExpertActivation&, const msg::ExpertActivation&, const msg::ExpertActivation&,
+                       double) {}  // a mask is on or off
+
+/// The component's own swap state, fed by the "swap" topic.
+class SwapOrders {
+ public:
+  explicit SwapOrders(Node& node);
+  /// Take the orders that arrived (for this component); cheap, no allocation.
+  void poll();
+  /// Whether this component writes its output for `cycle`; updates the role.
+  bool commands(std::uint64_t cycle);
+  SwapRole role() const { return role_; }
+  std::uint64_t takeover_cycle() const { return cycle_; }
+  /// Cycles of bumpless transfer after a takeover (parameter swap_blend).
+  std::uint64_t blend_cycles() const { return blend_; }
+
+ private:
+  Node& node_;
+  std::unique_ptr<Reader<msg::SwapCommand>> reader_;
+  msg::SwapCommand order_{};
+  SwapRole role_ = SwapRole::kNone;
+  bool shadow_ = false;
+  bool have_order_ = false;
+  unsigned action_ = 0;
+  std::uint64_t cycle_ = 0;
+  std::uint64_t blend_ = 0;
+};
+
+template <typename T, std::size_t Capacity = 64>
+class SlotOutput {
+ public:
+  /// Reads the parameter `swap_shadow` (call before ParamSet::finish()).
+  /// A component without a slot gets a plain output, as before.
+  SlotOutput(Node& node, const std::string& topic)
+      : node_(node),
+        slotted_(!node.graph().component(node.name()).slot.empty()),
+        // The graph picks the QoS (node.h): EXCLUSIVE with this component's
+        // strength for a slot's output, the same for every reader of it.
+        out_(node.participant(), topic, qos::kControl) {
+    if (slotted_) {
+      orders_ = std::make_unique<SwapOrders>(node);
+      if (orders_->role() == SwapRole::kShadow) {
+        incumbent_ = std::make_unique<Reader<T>>(node.participant(), topic, qos::kControl);
+      }
+      publish_stats();
+    }
+  }
+
+  const std::string& topic_name() const { return out_.topic_name(); }
+  int matched() const { return out_.matched(); }
+  AsyncWriter<T, Capacity>& writer() { return out_; }
+  bool flush(std::chrono::milliseconds timeout) { return out_.flush(timeout); }
+  SwapRole role() const { return orders_ ? orders_->role() : SwapRole::kNone; }
+
+  /// This cycle's output: written if this component commands its cycle; in
+  /// shadow mode compared with the incumbent's instead.
+  void write(const T& sample) {
+    if (!slotted_) {
+      out_.write(sample);
+      return;
+    }
+    orders_->poll();
+    const SwapRole before = orders_->role();
+    const bool commands = orders_->commands(sample.cycle());
+    if (orders_->role() == SwapRole::kShadow) compare(sample);
+    if (commands && orders_->role() == SwapRole::kLive && have_pair_ &&
+        sample.cycle() < orders_->takeover_cycle() + orders_->blend_cycles()) {
+      // Bumpless transfer: the offset of the last cycle compared, fading out.
+      const double steps = static_cast<double>(orders_->blend_cycles() + 1);
+      const double w = 1.0 - static_cast<double>(sample.cycle() - orders_->takeover_cycle() + 1) / steps;
+      blended_ = sample;
+      swap_blend(blended_, inc_last_, own_last_, w);
+      out_.write(blended_);
+    } else if (commands) {
+      out_.write(sample);
+    }
+    if (orders_->role() != before) publish_stats();
+  }
+
+ private:
+  // Join own and incumbent samples by cycle; each cycle compared once.
+  void compare(const T& own) {
+    own_.store(own);
+    while (incumbent_->take(scratch_)) theirs_.store(scratch_);
+    bool any = false;
+    if (compared_ + 64 < own.cycle()) compared_ = own.cycle() - 64;  // the rings hold 64
+    for (std::uint64_t c = compared_ + 1; c <= own.cycle(); ++c) {
+      const T* a = own_.find(c);
+      const T* b = theirs_.find(c);
+      if (a == nullptr || b == nullptr) continue;
+      const double d = swap_distance(*a, *b);
+      own_last_ = *a;
+      inc_last_ = *b;
+      have_pair_ = true;
+      stats_.diff_max = std::max(stats_.diff_max, d);
+      sum_sq_ += d * d;
+      ++stats_.shadow_cycles;
+      compared_ = c;
+      any = true;
+    }
+    if (any) publish_stats();
+  }
+  void publish_stats() {
+    stats_.role = static_cast<unsigned>(orders_->role());
+    stats_.takeover_cycle = orders_->takeover_cycle();
+    stats_.diff_rms =
+        stats_.shadow_cycles > 0 ? std::sqrt(sum_sq_ / static_cast<double>(stats_.shadow_cycles)) : 0.0;
+    node_.set_swap_stats(stats_);
+  }
+
+  Node& node_;
+  bool slotted_;
+  AsyncWriter<T, Capacity> out_;
+  std::unique_ptr<SwapOrders> orders_;
+  std::unique_ptr<Reader<T>> incumbent_;
+  CycleBuffer<T, 64> own_;
+  CycleBuffer<T, 64> theirs_;
+  T scratch_{};
+  T own_last_{}, inc_last_{}, blended_{};  // the last pair compared in shadow
+  bool have_pair_ = false;
+  std::uint64_t compared_ = 0;
+  double sum_sq_ = 0.0;
+  Node::SwapStats stats_;
+};
+
+}  // namespace skinwbc::runtime

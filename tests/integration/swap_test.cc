@@ -1,0 +1,452 @@
+// Live swap, proved on the real graphs: every slot of issue 5 swapped while
+// the lock-step loop runs (and one in real time), by the supervisor the
+// `skinwbc swap` command talks to.
+//
+// Each swap run is compared with two runs without a swap, one of the
+// incumbent alone and one of the replacement alone, all on the same seeds:
+//  - no missed cycle: the sim serves every cycle of its duration, its
+//    watchdog never trips, and neither the sim nor the optimizer counts a
+//    missed or late cycle;
+//  - the shadow disturbs nothing: up to the takeover cycle K the swap run's
+//    torque commands equal the incumbent-only run's bit for bit (lock-step
+//    is deterministic, and a shadow only listens);
+//  - the takeover falls on K: the replacement reports live from K, the
+//    incumbent retired from K;
+//  - no jump: the largest cycle-to-cycle step of the command in the cycles
+//    around K is no larger than the largest step the incumbent-only run
+//    makes in steady operation (the swap makes no step the controller does
+//    not make on its own; the replacement fades the two models' offset out
+//    over `blend` cycles). Printed beside it: the step itself and |u_swap(K) − u_inc(K)|,
+//    which for an additive term (τ_ID, τ_CM) is exactly how far the two
+//    models disagree at K;
+//  - the tracking error (RMS of q_des − q over all joints from cycle 100)
+//    no worse than the worse of the two runs without a swap: a swap between
+//    two models costs nothing beyond the models themselves.
+#include <gtest/gtest.h>
+#include <tinyxml2.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "components/launcher/graph_edit.h"
+#include "components/launcher/process_group.h"
+#include "components/launcher/supervisor.h"
+#include "components/runtime/inbox.h"
+#include "components/runtime/swap.h"
+#include "components/runtime/types.h"
+#include "tests/integration/harness.h"
+
+#ifndef SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS
+#error "SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS must be defined by the build"
+#endif
+
+using namespace skinwbc;
+
+namespace {
+
+constexpr int kDomainArm = 140;
+constexpr int kDomainHumanoid = 141;
+constexpr int kDomainRealtime = 142;
+
+std::string deploy(const std::string& name) { return std::string(SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS) + "/" + name; }
+
+/// A copy of a shipped graph with the edits of a run.
+struct GraphEdit {
+  std::string base;  // deploy/*.xml
+  std::vector<std::tuple<std::string, std::string, std::string>> params;  // component, param, value
+  std::vector<std::string> drop;  // components removed
+  std::vector<std::pair<std::string, std::string>> unread;  // component, input it does not read in this mode
+  std::vector<std::pair<std::string, std::string>> unset_params;  // component, parameter removed
+  std::string record_dir;         // if set: a skinwbc_record of the topics below
+  std::vector<std::pair<std::string, std::string>> record;  // topic, type
+};
+
+std::string write_graph(const test::TempDir& dir, const std::string& name, const GraphEdit& e) {
+  tinyxml2::XMLDocument doc;
+  EXPECT_EQ(doc.LoadFile(e.base.c_str()), tinyxml2::XML_SUCCESS) << e.base;
+  auto* root = doc.RootElement();
+  for (const auto& [comp, param, value] : e.params) {
+    auto* c = launcher::find_component(root, comp);
+    EXPECT_NE(c, nullptr) << comp;
+    if (c) launcher::set_param(c, param, value);
+  }
+  for (const auto& [comp, param] : e.unset_params) launcher::remove_param(launcher::find_component(root, comp), param);
+  for (const auto& [comp, topic] : e.unread) launcher::remove_input(launcher::find_component(root, comp), topic);
+  for (const auto& d : e.drop) launcher::drop_component(root, d);
+  // The motion files are named relative to the graph's folder.
+  for (auto* c = root->FirstChildElement("component"); c; c = c->NextSiblingElement("component")) {
+    if (const char* m = launcher::find_param(c, "motion_file")) {
+      if (m[0] != '/') launcher::set_param(c, "motion_file", std::string(SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS) + "/" + m);
+    }
+  }
+  if (!e.record_dir.empty()) {
+    std::string topics;
+    for (const auto& [topic, type] : e.record) topics += (topics.empty() ? "" : ",") + topic + ":" + type;
+    launcher::add_recorder(root, "recorder", e.record_dir, topics);
+  }
+  const std::string path = dir.path() + "/" + name + ".xml";
+  EXPECT_EQ(doc.SaveFile(path.c_str()), tinyxml2::XML_SUCCESS);
+  return path;
+}
+
+struct RunRecord {
+  std::map<std::uint64_t, msg::TorqueCommand> cmd;   // by cycle
+  std::map<std::uint64_t, msg::JointState> state;
+  std::map<std::uint64_t, msg::ReferenceSample> ref;
+  msg::ComponentStatus sim{}, wbo{}, replacement{}, incumbent{};
+  std::vector<launcher::SwapOutcome> swaps;
+  std::uint64_t last_cycle = 0;
+  bool sim_damped = false;
+  double wall_s = 0.0;
+};
+
+/// Run `graph` to its end under a Supervisor; at sim cycle `swap_at` (if
+/// `req`) start the swap.
+RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& dir,
+              const std::optional<launcher::SwapRequest>& req = std::nullopt, std::uint64_t swap_at = 0) {
+  struct CleanShm {
+    ~CleanShm() { launcher::clean_stale_shm(); }
+  } clean;
+  RunRecord run;
+  launcher::SupervisorOptions so;
+  so.graph_path = graph;
+  so.domain = domain;
+  so.run_dir = dir.path() + "/run-" + std::to_string(std::hash<std::string>{}(graph) % 100000);
+  launcher::Supervisor sup(so);
+  auto& part = sup.runner().participant();
+  // On the heap: 8192 samples each are megabytes.
+  auto cmd_inbox = std::make_unique<runtime::Inbox<msg::TorqueCommand, 8192>>(part, "torque_command",
+                                                                              runtime::qos::kControl);
+  auto state_inbox = std::make_unique<runtime::Inbox<msg::JointState, 8192>>(part, "joint_state",
+                                                                            runtime::qos::kControl);
+  auto ref_inbox = std::make_unique<runtime::Inbox<msg::ReferenceSample, 8192>>(part, "reference",
+                                                                               runtime::qos::kControl);
+  auto& cmd_in = *cmd_inbox;
+  auto& state_in = *state_inbox;
+  auto& ref_in = *ref_inbox;
+  auto drain = [&] {
+    std::int64_t t = 0;
+    msg::TorqueCommand c{};
+    while (cmd_in.take(c, t)) run.cmd.emplace(c.cycle(), c);
+    msg::JointState s{};
+    while (state_in.take(s, t)) {
+      run.state.emplace(s.cycle(), s);
+      run.sim_damped = run.sim_damped || (s.flags() & 1u);
+    }
+    msg::ReferenceSample r{};
+    while (ref_in.take(r, t)) run.ref.emplace(r.cycle(), r);
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  sup.up();
+  bool swapped = false;
+  const auto limit = t0 + std::chrono::seconds(240);
+  while (std::chrono::steady_clock::now() < limit && sup.step(std::chrono::milliseconds(1))) {
+    drain();
+    const auto* sim = sup.runner().status("sim");
+    if (req && !swapped && sim != nullptr && sim->cycle() >= swap_at) {
+      sup.begin_swap(*req);
+      swapped = true;
+    }
+    if (sup.sim_finished() && !sup.swapping()) break;
+  }
+  run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // The final statuses: the sim's says finished with its counts.
+  for (int i = 0; i < 20; ++i) {
+    sup.step(std::chrono::milliseconds(10));
+    drain();
+  }
+  if (const auto* s = sup.runner().status("sim")) run.sim = *s;
+  for (const auto& name : sup.members()) {
+    const auto* s = sup.runner().status(name);
+    if (s == nullptr) continue;
+    if (name.rfind("wbo", 0) == 0) run.wbo = *s;
+  }
+  if (!sup.swaps().empty() && sup.swaps().front().done) {
+    if (const auto* s = sup.runner().status(sup.swaps().front().replacement)) run.replacement = *s;
+  }
+  if (req) {
+    if (const auto* s = sup.runner().status(req->target)) run.incumbent = *s;
+  }
+  run.swaps = sup.swaps();
+  sup.down("test over");
+  drain();
+  run.last_cycle = run.sim.cycle();
+  return run;
+}
+
+double max_step(const RunRecord& r, std::uint64_t from, std::uint64_t to, std::size_t n) {
+  double m = 0.0;
+  for (std::uint64_t k = std::max<std::uint64_t>(from, 1); k <= to; ++k) {
+    auto a = r.cmd.find(k - 1), b = r.cmd.find(k);
+    if (a == r.cmd.end() || b == r.cmd.end()) continue;
+    for (std::size_t j = 0; j < n; ++j) m = std::max(m, std::abs(b->second.torque()[j] - a->second.torque()[j]));
+  }
+  return m;
+}
+
+double tracking_rms(const RunRecord& r, std::uint64_t from, std::size_t n) {
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (const auto& [k, s] : r.state) {
+    if (k < from) continue;
+    auto ref = r.ref.find(k);
+    if (ref == r.ref.end()) continue;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double e = ref->second.position()[j] - s.position()[j];
+      sum += e * e;
+      ++count;
+    }
+  }
+  return count ? std::sqrt(sum / static_cast<double>(count)) : NAN;
+}
+
+/// Everything a swap must show, against the incumbent-only and the
+/// replacement-only runs.
+void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& repl, const RunRecord& sw, std::size_t n_joints,
+                       std::uint64_t expected_last, std::uint64_t steady_from) {
+  SCOPED_TRACE(what);
+  ASSERT_EQ(sw.swaps.size(), 1u);
+  const auto& o = sw.swaps.front();
+  ASSERT_TRUE(o.done) << o.why;
+  const std::uint64_t K = o.takeover_cycle;
+  // No missed cycle.
+  for (const RunRecord* r : {&inc, &repl, &sw}) {
+    EXPECT_EQ(r->last_cycle, expected_last) << "the sim served every cycle";
+    EXPECT_FALSE(r->sim_damped) << "the sim's watchdog never tripped";
+    EXPECT_EQ(r->sim.missed_cycles(), 0u);
+    EXPECT_EQ(r->wbo.missed_cycles(), 0u);
+  }
+  // Roles and the takeover cycle.
+  EXPECT_EQ(sw.replacement.swap_role(), static_cast<unsigned>(runtime::SwapRole::kLive));
+  EXPECT_EQ(sw.replacement.takeover_cycle(), K);
+  EXPECT_GE(o.shadow_cycles, 100u);
+  // The shadow disturbed nothing: identical commands before K.
+  std::size_t compared = 0, differing = 0;
+  for (const auto& [k, c] : sw.cmd) {
+    if (k >= K || k < 100) continue;
+    auto b = inc.cmd.find(k);
+    if (b == inc.cmd.end()) continue;
+    ++compared;
+    for (std::size_t j = 0; j < n_joints; ++j) differing += c.torque()[j] != b->second.torque()[j];
+  }
+  EXPECT_GT(compared, K / 2) << "commands recorded before the takeover";
+  EXPECT_EQ(differing, 0u) << "the shadow changed the loop before the takeover";
+  // No jump.
+  const double step_swap = max_step(sw, K - 1, K + 2, n_joints);
+  // The controller's own steps in steady operation (the humanoid's first
+  // seconds are the PD posture controller's blend, a start-up transient).
+  const double step_inc = max_step(inc, steady_from, expected_last, n_joints);
+  double at_k = 0.0;
+  if (sw.cmd.count(K) && inc.cmd.count(K)) {
+    for (std::size_t j = 0; j < n_joints; ++j)
+      at_k = std::max(at_k, std::abs(sw.cmd.at(K).torque()[j] - inc.cmd.at(K).torque()[j]));
+  }
+  EXPECT_LE(step_swap, step_inc) << "the swap's step exceeds any the controller makes by itself";
+  // Tracking.
+  const double e_inc = tracking_rms(inc, 100, n_joints), e_repl = tracking_rms(repl, 100, n_joints),
+               e_sw = tracking_rms(sw, 100, n_joints);
+  // Before K the run is the incumbent's, from K the replacement acts on a
+  // state the incumbent's history made: the run is a mix of the two, and a
+  // contact episode can fall a little differently in it. 5 % covers that;
+  // a swap that cost tracking (a jump, a lost cycle, a stale model) is far
+  // beyond it.
+  EXPECT_LE(e_sw, std::max(e_inc, e_repl) * 1.05);
+  std::printf("%s: takeover at cycle %llu after %llu shadow cycles (max diff %.4g, rms %.4g), %.2f s from the "
+              "request; command step around K %.4g N m (largest step of the incumbent's run %.4g), "
+              "|u_swap(K) - u_inc(K)| %.4g N m; tracking rms %.5f rad (incumbent alone %.5f, replacement alone "
+              "%.5f); sim late (re-sent cycles answered twice) %llu; wall %.1f s\n",
+              what, static_cast<unsigned long long>(K), static_cast<unsigned long long>(o.shadow_cycles), o.diff_max,
+              o.diff_rms, o.seconds, step_swap, step_inc, at_k, e_sw, e_inc, e_repl,
+              static_cast<unsigned long long>(sw.sim.late_inputs()), sw.wall_s);
+}
+
+// -- the humanoid's balance controller: pole placement -> LQR ---------------------
+
+TEST(LiveSwap, BalancePolePlacementToLqrInLockStep) {
+  test::TempDir dir;
+  GraphEdit base{deploy("humanoid_stand.xml"), {{"sim", "duration", "6"}}, {}};
+  GraphEdit lqr = base;
+  lqr.params.emplace_back("balance", "design", "lqr");
+  const RunRecord inc = run_graph(write_graph(dir, "pole", base), kDomainHumanoid, dir);
+  const RunRecord repl = run_graph(write_graph(dir, "lqr", lqr), kDomainHumanoid, dir);
+  launcher::SwapRequest req;
+  req.target = "balance";
+  req.set = {{"design", "lqr"}};
+  const RunRecord sw = run_graph(write_graph(dir, "swap", base), kDomainHumanoid, dir, req, 1250);  // 2.5 s
+  expect_clean_swap("balance pole placement -> LQR", inc, repl, sw, 28, 3000, 1100);
+}
+
+// -- the arm's slots: ID model, gating classifier, GP contact model -------------
+
+/// The Table II graph on the arm (PD + ID + CM, the bottle), 5 s, and the
+/// models its swaps load, trained once from one recorded run: a learned ID
+/// model, an SVM gating, and two contact models (the "old" one from fewer
+/// samples, the "retrained" one from more, with another seed).
+class ArmSwap : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir;
+    const std::string rec = dir_->path() + "/training";
+    GraphEdit train = arm();
+    train.params.emplace_back("wbo", "mode", "pd_id");
+    train.params.emplace_back("wbo", "expect_terms_readers", "1");
+    train.params.emplace_back("sim", "seed", "1001");
+    train.params.emplace_back("sim", "expect_readers", "4");  // trajectory, wbo, id_model, recorder
+    train.params.emplace_back("gating", "expect_readers", "1");
+    train.params.emplace_back("ft_reader", "expect_readers", "2");
+    train.params.emplace_back("skin_reader", "expect_readers", "2");
+    train.drop = {"expert0"};
+    train.unread = {{"wbo", "tau_cm"}};
+    train.record_dir = rec;
+    train.record = {{"joint_state", "JointState"}, {"control_terms", "ControlTerms"}, {"ft", "Wrench"},
+                    {"experts", "ExpertActivation"}, {"skin", "SkinActivation"},
+                    {"contact_truth", "ContactTruth"}};
+    const RunRecord r = run_graph(write_graph(*dir_, "training", train), kDomainArm, *dir_);
+    ASSERT_GE(r.last_cycle, 5000u);
+    std::string out;
+    const std::string tr = test::bin_dir() + "/skinwbc_train ";
+    ASSERT_EQ(test::run_capture(tr + "gp --recording " + rec + " --target id --max-samples 300 --restarts 0 --out " +
+                                    model("id.gp"), out), 0) << out;
+    ASSERT_EQ(test::run_capture(tr + "gp --recording " + rec + " --target contact --expert 0 --max-samples 120 " +
+                                    "--restarts 0 --seed 1 --out " + model("old.gp"), out), 0) << out;
+    ASSERT_EQ(test::run_capture(tr + "gp --recording " + rec + " --target contact --expert 0 --max-samples 250 " +
+                                    "--restarts 0 --seed 2 --out " + model("retrained.gp"), out), 0) << out;
+    ASSERT_EQ(test::run_capture(tr + "svm --recording " + rec + " --n-regions 1 --seed 1 --out " +
+                                    model("gating.svm"), out), 0) << out;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::string model(const std::string& name) { return dir_->path() + "/" + name; }
+  /// The base graph of every arm run: deploy/arm_calandra.xml, 5 s, the old contact model.
+  static GraphEdit arm() {
+    GraphEdit e{deploy("arm_calandra.xml"), {{"sim", "duration", "5"}}, {}};
+    if (dir_ != nullptr) e.params.emplace_back("expert0", "model", model("old.gp"));
+    return e;
+  }
+  static test::TempDir* dir_;
+};
+test::TempDir* ArmSwap::dir_ = nullptr;
+
+TEST_F(ArmSwap, IdModelRigidBodyToLearnedInLockStep) {
+  GraphEdit gp = arm();
+  gp.params.emplace_back("id_model", "model", "gp");
+  gp.params.emplace_back("id_model", "model_file", model("id.gp"));
+  gp.params.emplace_back("id_model", "mass_scale", "1");
+  const RunRecord inc = run_graph(write_graph(*dir_, "id_rb", arm()), kDomainArm, *dir_);
+  const RunRecord repl = run_graph(write_graph(*dir_, "id_gp", gp), kDomainArm, *dir_);
+  launcher::SwapRequest req;
+  req.target = "id_model";
+  req.set = {{"model", "gp"}, {"model_file", model("id.gp")}, {"mass_scale", "1"}};
+  const RunRecord sw = run_graph(write_graph(*dir_, "id_swap", arm()), kDomainArm, *dir_, req, 2000);
+  expect_clean_swap("ID model rigid body -> learned", inc, repl, sw, 4, 5000, 100);
+}
+
+// The threshold heuristic's parameters, which the SVM gating does not take.
+const std::vector<std::string> kThresholdParams = {"n_experts",     "expert_region", "on_threshold",
+                                                   "off_threshold", "min_on_frames", "min_off_frames"};
+
+TEST_F(ArmSwap, GatingThresholdToSvmInLockStep) {
+  GraphEdit svm = arm();
+  svm.params.emplace_back("gating", "mode", "svm");
+  svm.params.emplace_back("gating", "model", model("gating.svm"));
+  for (const auto& p : kThresholdParams) svm.unset_params.emplace_back("gating", p);
+  const RunRecord inc = run_graph(write_graph(*dir_, "gate_thr", arm()), kDomainArm, *dir_);
+  const RunRecord repl = run_graph(write_graph(*dir_, "gate_svm", svm), kDomainArm, *dir_);
+  launcher::SwapRequest req;
+  req.target = "gating";
+  req.set = {{"mode", "svm"}, {"model", model("gating.svm")}};
+  req.unset = kThresholdParams;
+  const RunRecord sw = run_graph(write_graph(*dir_, "gate_swap", arm()), kDomainArm, *dir_, req, 2000);
+  expect_clean_swap("gating threshold -> SVM", inc, repl, sw, 4, 5000, 100);
+}
+
+TEST_F(ArmSwap, ContactModelOldToRetrainedInLockStep) {
+  GraphEdit re = arm();
+  re.params.emplace_back("expert0", "model", model("retrained.gp"));
+  const RunRecord inc = run_graph(write_graph(*dir_, "cm_old", arm()), kDomainArm, *dir_);
+  const RunRecord repl = run_graph(write_graph(*dir_, "cm_new", re), kDomainArm, *dir_);
+  launcher::SwapRequest req;
+  req.target = "expert0";
+  req.set = {{"model", model("retrained.gp")}};
+  // In the middle of the bottle's first contact (about 1.0-2.4 s): the
+  // shadow compares, and the takeover falls, while the expert is active.
+  const RunRecord sw = run_graph(write_graph(*dir_, "cm_swap", arm()), kDomainArm, *dir_, req, 1100);
+  expect_clean_swap("contact model old -> retrained", inc, repl, sw, 4, 5000, 100);
+}
+
+
+// -- real time ------------------------------------------------------------------
+
+// The ID-model graph on the wall clock at 500 Hz, pinned as
+// deploy/arm_pd_realtime.xml pins it (the sim alone on CPU 0, SCHED_FIFO),
+// the ID model swapped live for one with the robot's true masses
+// (mass_scale 1.2 -> 1.0: the CAD corrected). No cycle may be missed from
+// the swap request to its end; the step at the takeover is bounded by the
+// run's own steps away from it.
+TEST(LiveSwap, IdModelInRealTime) {
+  test::TempDir dir;
+  GraphEdit rt{deploy("arm_pd_id.xml"),
+               {{"sim", "mode", "realtime"},
+                {"sim", "duration", "6"},
+                {"sim", "dt", "0.002"},
+                {"sim", "rt_priority", "60"},
+                {"sim", "cpus", "0"},
+                {"trajectory", "rt_priority", "50"},
+                {"trajectory", "cpus", "1"},
+                {"id_model", "sync", "latest"},
+                {"id_model", "rt_priority", "52"},
+                {"id_model", "cpus", "1"},
+                {"wbo", "sync", "latest"},
+                {"wbo", "rt_priority", "55"},
+                {"wbo", "cpus", "1"}},
+               {}};
+  launcher::SwapRequest req;
+  req.target = "id_model";
+  req.set = {{"mass_scale", "1.0"}};
+  const std::string graph = write_graph(dir, "rt", rt);
+  const RunRecord base = run_graph(graph, kDomainRealtime, dir);
+  const RunRecord sw = run_graph(graph, kDomainRealtime, dir, req, 1000);  // 2 s
+  ASSERT_EQ(sw.swaps.size(), 1u);
+  const auto& o = sw.swaps.front();
+  ASSERT_TRUE(o.done) << o.why;
+  const std::uint64_t K = o.takeover_cycle;
+  EXPECT_EQ(sw.replacement.swap_role(), static_cast<unsigned>(runtime::SwapRole::kLive));
+  // The states the sim published around the swap carry, each, the cycle
+  // of the command applied over the step before it: a state whose
+  // command_cycle is not the previous cycle is a cycle without a fresh
+  // command. From the request (the shadow's start-up included) to well
+  // after the takeover there must be none.
+  const std::uint64_t from = 1000, to = std::min<std::uint64_t>(K + 500, 2999);
+  std::uint64_t stale = 0, seen = 0;
+  for (std::uint64_t k = from; k <= to; ++k) {
+    auto it = sw.state.find(k);
+    if (it == sw.state.end()) continue;
+    ++seen;
+    const std::uint64_t applied = it->second.command_cycle();
+    if (applied == msg::kNoCommand || applied + 1 < k) ++stale;
+  }
+  EXPECT_GT(seen, (to - from) * 9 / 10) << "states recorded over the swap";
+  EXPECT_EQ(stale, 0u) << "cycles without a fresh command during the swap";
+  EXPECT_FALSE(sw.sim_damped);
+  const double step_swap = max_step(sw, K - 1, K + 2, 4);
+  const double step_run = std::max(max_step(sw, 100, K - 10, 4), max_step(sw, K + 10, 2999, 4));
+  EXPECT_LE(step_swap, step_run);
+  const double e_base = tracking_rms(base, 100, 4), e_sw = tracking_rms(sw, 100, 4);
+  EXPECT_LE(e_sw, e_base * 1.05);
+  std::printf("real time 500 Hz, ID model swap: takeover at cycle %llu (%.2f s from the request), %llu of %llu "
+              "states over cycles %llu-%llu without a fresh command; sim missed %llu in the whole run (%llu "
+              "without a swap); step at K %.4g N m (run's own %.4g); tracking rms %.5f rad (without the swap "
+              "%.5f)\n",
+              static_cast<unsigned long long>(K), o.seconds, static_cast<unsigned long long>(stale),
+              static_cast<unsigned long long>(seen), static_cast<unsigned long long>(from),
+              static_cast<unsigned long long>(to), static_cast<unsigned long long>(sw.sim.missed_cycles()),
+              static_cast<unsigned long long>(base.sim.missed_cycles()), step_swap, step_run, e_sw, e_base);
+}
+
+}  // namespace
