@@ -73,6 +73,53 @@
       </rtps>
     </participant>
 
+    <!-- The same without shared memory: UDP on 127.0.0.1 only, chosen by
+         SKINWBC_DDS_TRANSPORT=udp (`skinwbc up --transport udp`). For graphs
+         whose components get killed and restarted: with Fast DDS 2.9.1's
+         shared-memory transport a SIGKILLed participant's ports stalled its
+         peers, and a restarted instance took 1.2-2.7 s to serve (sometimes
+         never); over UDP 0.1-0.4 s (docs/SUPERVISION.md). -->
+    <participant profile_name="skinwbc_participant_udp">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>skinwbc_udp_localhost</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration>
+              <sec>2</sec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>200000000</nanosec>
+            </leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period>
+                <sec>0</sec>
+                <nanosec>20000000</nanosec>
+              </period>
+            </initialAnnouncements>
+          </discovery_config>
+          <metatrafficUnicastLocatorList>
+            <locator>
+              <udpv4>
+                <address>127.0.0.1</address>
+              </udpv4>
+            </locator>
+          </metatrafficUnicastLocatorList>
+          <initialPeersList>
+            <locator>
+              <udpv4>
+                <address>127.0.0.1</address>
+              </udpv4>
+            </locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
     <!-- Per-cycle loop data (joint state, commands, references, sensors):
          reliable so lock-step never loses a step, volatile (a late joiner
          wants the next cycle, not old ones), over the shared-memory

@@ -197,6 +197,7 @@ struct UpOptions {
   double timeout_s = 0.0;
   double start_timeout_s = 60.0;
   std::size_t n_events = 12;
+  std::string transport;  // SKINWBC_DDS_TRANSPORT for the supervisor and its components
 };
 
 class PidFile {
@@ -254,6 +255,8 @@ int supervise(const UpOptions& o, bool print_tables) {
 }
 
 int run_up(const UpOptions& o) {
+  // Inherited by the supervisor and every component it starts.
+  if (!o.transport.empty()) setenv("SKINWBC_DDS_TRANSPORT", o.transport.c_str(), 1);
   // Everything is checked before anything starts.
   const runtime::GraphSpec spec = runtime::load_graph(o.graph);
   launcher::check_graph(spec);
@@ -443,6 +446,10 @@ void add_deploy_commands(CLI::App& app, int& rc) {
     sub->add_option("--dds-profile", up_opts->profile, "Fast DDS XML profile (default: the shipped one)");
     sub->add_option("--start-timeout", up_opts->start_timeout_s, "seconds allowed to come up")
         ->check(CLI::PositiveNumber);
+    sub->add_option("--transport", up_opts->transport,
+                    "DDS transport of every component: shm (shared memory + UDP on 127.0.0.1) or udp "
+                    "(UDP on 127.0.0.1 only; restarted components rejoin much faster, docs/SUPERVISION.md)")
+        ->check(CLI::IsMember({"shm", "udp"}));
     if (is_up) {
       sub->add_flag("--foreground", up_opts->foreground, "supervise in this terminal instead of the background");
       sub->add_flag("--until-finished", up_opts->until_finished,

@@ -39,14 +39,23 @@ void load_profile_once(const std::string& path) {
 
 }  // namespace
 
+std::string participant_profile_name() {
+  const char* t = std::getenv("SKINWBC_DDS_TRANSPORT");
+  const std::string transport = t != nullptr ? t : "";
+  if (transport.empty() || transport == "shm") return "skinwbc_participant";
+  if (transport == "udp") return "skinwbc_participant_udp";
+  throw DdsError("SKINWBC_DDS_TRANSPORT='" + transport + "': expected 'shm' (shared memory and UDP on "
+                 "127.0.0.1, the default) or 'udp' (UDP on 127.0.0.1 only)");
+}
+
 Participant::Participant(const std::string& name, int domain, const std::string& profile_path)
     : name_(name), domain_(domain) {
   load_profile_once(profile_path);
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos qos;
-  if (factory->get_participant_qos_from_profile("skinwbc_participant", qos) !=
-      ReturnCode_t::RETCODE_OK) {
-    throw DdsError(profile_path + ": no participant profile named 'skinwbc_participant'");
+  const std::string participant_profile = participant_profile_name();
+  if (factory->get_participant_qos_from_profile(participant_profile, qos) != ReturnCode_t::RETCODE_OK) {
+    throw DdsError(profile_path + ": no participant profile named '" + participant_profile + "'");
   }
   qos.name(name);
   participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain), qos);

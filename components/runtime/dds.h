@@ -41,6 +41,11 @@ class DdsError : public std::runtime_error {
 /// The shipped profile: $SKINWBC_DDS_PROFILE if set, else the one in the
 /// source tree's deploy/ folder this build was configured from.
 std::string default_profile_path();
+/// The participant profile of that file to use: "skinwbc_participant"
+/// (shared memory and UDP on 127.0.0.1), or with SKINWBC_DDS_TRANSPORT=udp
+/// "skinwbc_participant_udp" (UDP only: what graphs whose components are
+/// killed and restarted want, docs/SUPERVISION.md). DdsError on another value.
+std::string participant_profile_name();
 
 enum class PortDirection { kRead, kWrite };
 

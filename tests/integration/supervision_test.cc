@@ -132,10 +132,10 @@ void print(const std::vector<KillResult>& rs) {
   std::fflush(stdout);
 }
 
-// Restarting a slot's component (exclusive ownership, qos::kControlExclusive)
-// is not tested here: its new writer has the same strength as the dead one,
-// and Fast DDS 2.9.1 kept the dead writer the owner for 1-2 s, once for
-// good (measured, docs/SUPERVISION.md). The test graphs drop the slots.
+// A slot's restarted instance writes at its strength + its instance number
+// (runtime/node.h), above its dead predecessor: Fast DDS 2.9.1 kept a dead
+// writer of equal strength the owner for 1-2 s, once for good. The arm
+// test still drops its slots, to show the same kills without ownership.
 void drop_slot(tinyxml2::XMLElement* c) {
   c->DeleteAttribute("slot");
   c->DeleteAttribute("strength");
@@ -221,20 +221,43 @@ std::string humanoid_graph(double duration) {
   }
   for (const char* name : {"trajectory", "humanoid_id", "balance", "wbo"}) {
     component(g, name)->SetAttribute("restart", "always");
-    drop_slot(component(g, name));
   }
+  // "No ID model -> a standby": a second ID model in the slot, weaker, that
+  // computes and writes every cycle. Readers take only the strongest live
+  // writer's samples (exclusive ownership); when the primary dies, its
+  // deadline passes and the standby's samples come through, so the
+  // optimizer never runs without dynamics. The primary's restarted
+  // instance (strength 11) takes the slot back.
+  auto* id = component(g, "humanoid_id");
+  id->SetAttribute("slot", "humanoid_id");
+  id->SetAttribute("strength", 10);
+  auto* standby = id->DeepClone(&doc)->ToElement();
+  standby->SetAttribute("name", "humanoid_id_standby");
+  standby->SetAttribute("strength", 5);
+  g->InsertAfterChild(id, standby);
   tinyxml2::XMLPrinter pr;
   doc.Print(&pr);
   return pr.CStr();
 }
 
 TEST(Supervision, HumanoidSurvivesEachKill) {
+  // UDP only (deploy/fastdds_profile.xml, skinwbc_participant_udp): over
+  // Fast DDS 2.9.1's shared memory a SIGKILLed participant's ports stalled
+  // its peers, and a restarted instance took 1.2-2.7 s to serve, in some
+  // runs never (measured: docs/SUPERVISION.md). Inherited by the components.
+  setenv("SKINWBC_DDS_TRANSPORT", "udp", 1);
+  struct Unset {
+    ~Unset() { unsetenv("SKINWBC_DDS_TRANSPORT"); }
+  } unset;
   test::TempDir dir;
-  // Kills after the IV-B estimates (2.8 s), 1.2 s apart, the last one's
-  // successor with 1.5 s to show it stands.
+  // Kills after the IV-B estimates (2.8 s), one at a time: each at least
+  // 1 s of sim time after the previous one's new instance served (what is
+  // tested is each recovery, not a pile-up of them), the last one's
+  // successor with 3.5 s to show it stands (the restarted optimizer runs
+  // the posture PD and the 2 s blend again).
   const std::vector<std::pair<std::string, double>> plan = {
       {"trajectory", 3.2}, {"humanoid_id", 4.4}, {"balance", 5.6}, {"wbo", 6.8}};
-  const double duration = 8.5;
+  const double spacing = 1.0, after_last = 3.5, duration = 16.0;
   Supervised s(dir.write("humanoid.xml", humanoid_graph(duration)), 110, dir.path());
   auto& r = s.runner();
   runtime::Reader<msg::HumanoidTruth> truth(r.participant(), "humanoid_truth", runtime::qos::kControl);
@@ -262,7 +285,10 @@ TEST(Supervision, HumanoidSurvivesEachKill) {
   };
   std::vector<KillResult> results;
   std::string why;
-  for (const auto& [who, at] : plan) {
+  double earliest = 0.0;
+  for (const auto& [who, planned] : plan) {
+    const double at = std::max(planned, earliest);
+    ASSERT_LT(at + after_last, duration) << "the run is too short for the kills";
     const auto cycle = static_cast<std::uint64_t>(std::llround(at / kHumanoidDt));
     ASSERT_TRUE(r.wait_until(
         [&](const launcher::StatusMap& st) {
@@ -278,6 +304,7 @@ TEST(Supervision, HumanoidSurvivesEachKill) {
     // Serving: 0.1 s of cycles by the new instance.
     results.push_back(kill_and_recover(s, who, drain, 50));
     results.back().degraded = degraded - before;
+    if (const auto* st = r.status("sim")) earliest = st->sim_time() + spacing;
   }
   EXPECT_TRUE(r.wait_until(
       [&](const launcher::StatusMap& st) {
@@ -313,7 +340,9 @@ TEST(Supervision, HumanoidSurvivesEachKill) {
   // Each producer's consumer (the optimizer) served cycles degraded: hold
   // the reference, hold the posture, the COP at the feet's centre.
   ASSERT_EQ(results.size(), 4u);
-  for (int i = 0; i < 3; ++i) EXPECT_GT(results[static_cast<std::size_t>(i)].degraded, 0u) << results[static_cast<std::size_t>(i)].who;
+  // The ID model has its standby: the optimizer does not degrade at all.
+  for (int i : {0, 2}) EXPECT_GT(results[static_cast<std::size_t>(i)].degraded, 0u) << results[static_cast<std::size_t>(i)].who;
+  EXPECT_EQ(results[1].degraded, 0u) << "the standby ID model took over";
   EXPECT_EQ(results[3].degraded, 0u) << "a restarted optimizer serves normally";
   EXPECT_EQ(r.restarts("trajectory"), 1);
   EXPECT_EQ(r.restarts("wbo"), 1);
@@ -369,6 +398,10 @@ std::string arm_graph(double duration, const std::string& model) {
 }
 
 TEST(Supervision, ArmContactModelAndIdKills) {
+  setenv("SKINWBC_DDS_TRANSPORT", "udp", 1);  // as above
+  struct Unset {
+    ~Unset() { unsetenv("SKINWBC_DDS_TRANSPORT"); }
+  } unset;
   test::TempDir dir;
   const std::string model = dir.path() + "/expert0.gp";
   gp::save_model(small_contact_model(), model);
