@@ -19,3 +19,10 @@ add_executable(skinwbc_component_bench component_bench.cc)
 target_compile_options(skinwbc_component_bench PRIVATE ${SKINWBC_WARNINGS})
 target_link_libraries(skinwbc_component_bench PRIVATE skinwbc_control skinwbc_sensors
   skinwbc_gating skinwbc_gp skinwbc_trajectory skinwbc_arm_hardware benchmark::benchmark)
+
+# Deploy, live swap and failover on the real graphs (docs/PERFORMANCE.md,
+# "Deploy, swap, failover"); needs every component executable built.
+add_executable(skinwbc_deploy_bench deploy_bench.cc)
+target_compile_options(skinwbc_deploy_bench PRIVATE ${SKINWBC_WARNINGS})
+target_compile_definitions(skinwbc_deploy_bench PRIVATE SKINWBC_DEPLOY_DIR="${SKINWBC_SOURCE_DEPLOY_DIR}")
+target_link_libraries(skinwbc_deploy_bench PRIVATE skinwbc_launcher CLI11::CLI11)

@@ -1,0 +1,288 @@
+/// skinwbc_deploy_bench: what deploying, swapping and supervising cost, on
+/// the real graphs (docs/PERFORMANCE.md, "Deploy, swap, failover").
+///
+///   skinwbc_deploy_bench up        time from `up` to all-active, per shipped graph
+///   skinwbc_deploy_bench swap      live-swap takeover time (humanoid balance, lock-step)
+///   skinwbc_deploy_bench failover  kill -9 of each humanoid component: to noticed, to restarted-active
+///   skinwbc_deploy_bench realtime  60 s at 1 kHz in real time with a swap in the middle: missed cycles
+///
+/// It reports; it asserts nothing (a benchmark's numbers depend on the
+/// machine and its load).
+#include <CLI/CLI.hpp>
+#include <signal.h>
+#include <tinyxml2.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <numeric>
+#include <thread>
+
+#include "components/launcher/events.h"
+#include "components/launcher/graph_edit.h"
+#include "components/launcher/supervisor.h"
+#include "components/runtime/types.h"
+
+using namespace skinwbc;
+namespace fs = std::filesystem;
+using Steady = std::chrono::steady_clock;
+
+namespace {
+
+std::string g_deploy;  // the deploy/ folder
+int g_domain = 150;
+
+double seconds_since(Steady::time_point t) { return std::chrono::duration<double>(Steady::now() - t).count(); }
+
+/// A copy of deploy/<name> with `edits` (component, param, value) in a temp dir.
+std::string edited(const std::string& name, const std::vector<std::array<std::string, 3>>& edits,
+                   const std::string& tag) {
+  tinyxml2::XMLDocument doc;
+  const std::string src = g_deploy + "/" + name;
+  if (doc.LoadFile(src.c_str()) != tinyxml2::XML_SUCCESS) throw std::runtime_error("cannot read " + src);
+  auto* root = doc.RootElement();
+  for (const auto& [comp, param, value] : edits) {
+    auto* c = launcher::find_component(root, comp);
+    if (c == nullptr) throw std::runtime_error(src + ": no component " + comp);
+    launcher::set_param(c, param, value);
+  }
+  for (auto* c = root->FirstChildElement("component"); c; c = c->NextSiblingElement("component")) {
+    if (const char* m = launcher::find_param(c, "motion_file")) {
+      if (m[0] != '/') launcher::set_param(c, "motion_file", g_deploy + "/" + m);
+    }
+  }
+  const fs::path dir = fs::temp_directory_path() / ("skinwbc_deploy_bench_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  const std::string out = (dir / (tag + ".xml")).string();
+  doc.SaveFile(out.c_str());
+  return out;
+}
+
+struct Stats {
+  double min = 0, median = 0, max = 0;
+};
+Stats stats(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  if (v.empty()) return {};
+  return {v.front(), v[v.size() / 2], v.back()};
+}
+
+void wait_sim_cycle(launcher::Supervisor& sup, std::uint64_t cycle) {
+  while (sup.step(std::chrono::milliseconds(2))) {
+    const auto* s = sup.runner().status("sim");
+    if (s != nullptr && s->cycle() >= cycle) return;
+  }
+}
+
+int bench_up(int reps) {
+  const std::vector<std::string> graphs = {"arm_pd.xml",        "arm_pd_id.xml",       "arm_pd_bottle.xml",
+                                           "arm_pd_realtime.xml", "humanoid_stand.xml", "humanoid_teapot.xml"};
+  std::printf("time from `up` (parse, check, spawn in start order) to every component active, %d runs each:\n", reps);
+  std::printf("  %-22s %11s %8s %8s %8s\n", "graph", "components", "min s", "median s", "max s");
+  for (const auto& g : graphs) {
+    std::vector<double> t;
+    std::size_t n = 0;
+    for (int r = 0; r < reps; ++r) {
+      const auto t0 = Steady::now();
+      launcher::SupervisorOptions so;
+      so.graph_path = edited(g, {}, "up");
+      so.domain = g_domain;
+      launcher::Supervisor sup(so);
+      sup.up();
+      t.push_back(seconds_since(t0));
+      n = sup.members().size();
+      sup.down("bench");
+      launcher::clean_stale_shm();
+    }
+    const Stats s = stats(t);
+    std::printf("  %-22s %11zu %8.2f %8.2f %8.2f\n", g.c_str(), n, s.min, s.median, s.max);
+    std::fflush(stdout);
+  }
+  std::printf("  (arm_calandra.xml needs a trained contact model: `skinwbc_experiment calandra` makes one)\n");
+  return 0;
+}
+
+int bench_swap(int reps) {
+  launcher::SupervisorOptions so;
+  so.graph_path = edited("humanoid_stand.xml", {{{"sim", "duration", "600"}}}, "swap");
+  so.domain = g_domain;
+  launcher::Supervisor sup(so);
+  sup.up();
+  wait_sim_cycle(sup, 1500);  // 3 s: after the blend and the IV-B estimates
+  std::printf("live swap of the humanoid's balance controller in lock-step (warm-up 200 cycles, margin 0.2 s):\n");
+  std::printf("  %-34s %10s %10s %10s %12s %10s\n", "swap", "to order s", "order->done", "total s", "takeover at",
+              "max diff m");
+  std::string target = "balance";
+  for (int r = 0; r < reps; ++r) {
+    launcher::SwapRequest req;
+    req.target = target;
+    req.set = {{"design", r % 2 == 0 ? "lqr" : "pole_placement"}};
+    const auto t0 = Steady::now();
+    sup.begin_swap(req);
+    double t_order = 0;
+    while (sup.swapping() && sup.step(std::chrono::milliseconds(1))) {
+      if (t_order == 0) {
+        for (const auto& e : sup.runner().events()) {
+          if (e.kind == launcher::EventKind::kSwapTakeover && e.steady >= t0) t_order = seconds_since(t0);
+        }
+      }
+    }
+    const auto& o = sup.swaps().back();
+    std::printf("  %-34s %10.3f %10.3f %10.3f %12llu %10.2g%s\n",
+                (target + " -> " + req.set[0].second).c_str(), t_order, o.seconds - t_order, o.seconds,
+                static_cast<unsigned long long>(o.takeover_cycle), o.diff_max, o.done ? "" : ("  FAILED: " + o.why).c_str());
+    std::fflush(stdout);
+    if (!o.done) break;
+    target = o.replacement;
+  }
+  const auto* sim = sup.runner().status("sim");
+  if (sim != nullptr) {
+    std::printf("  sim: %llu cycles, %llu missed, %llu late\n", static_cast<unsigned long long>(sim->cycle()),
+                static_cast<unsigned long long>(sim->missed_cycles()), static_cast<unsigned long long>(sim->late_inputs()));
+  }
+  sup.down("bench");
+  launcher::clean_stale_shm();
+  return 0;
+}
+
+int bench_failover() {
+  launcher::SupervisorOptions so;
+  so.graph_path = edited("humanoid_stand.xml", {{{"sim", "duration", "600"}}}, "failover");
+  so.domain = g_domain;
+  so.edit_spec = [](runtime::GraphSpec& g) {
+    for (auto& c : g.components) {
+      if (c.name != "sim") {
+        c.restart = runtime::RestartPolicy::kAlways;
+        c.max_restarts = 10;
+      }
+    }
+  };
+  launcher::Supervisor sup(so);
+  sup.up();
+  wait_sim_cycle(sup, 1500);
+  std::printf("kill -9 of each humanoid component in lock-step, restart policy always:\n");
+  std::printf("  %-12s %14s %16s %18s\n", "component", "to noticed ms", "to respawned ms", "to active again ms");
+  for (const std::string name : {"trajectory", "balance", "humanoid_id", "wbo"}) {
+    const pid_t pid = sup.runner().pid(name);
+    const std::size_t seen = sup.runner().events().size();
+    const auto t0 = Steady::now();
+    kill(pid, SIGKILL);
+    double died = -1, restarted = -1, active = -1;
+    const auto limit = t0 + std::chrono::seconds(60);
+    while (active < 0 && Steady::now() < limit && sup.step(std::chrono::milliseconds(0))) {
+      const auto& ev = sup.runner().events();
+      for (std::size_t i = seen; i < ev.size(); ++i) {
+        if (ev[i].component != name) continue;
+        const double ms = std::chrono::duration<double, std::milli>(ev[i].steady - t0).count();
+        if (ev[i].kind == launcher::EventKind::kDied && died < 0) died = ms;
+        if (ev[i].kind == launcher::EventKind::kRestarted && restarted < 0) restarted = ms;
+        if (ev[i].kind == launcher::EventKind::kActive && restarted >= 0 && active < 0) active = ms;
+      }
+    }
+    std::printf("  %-12s %14.1f %16.1f %18.1f\n", name.c_str(), died, restarted, active);
+    std::fflush(stdout);
+    // Let the loop run a while with the newcomer before the next kill.
+    const auto* sim = sup.runner().status("sim");
+    wait_sim_cycle(sup, (sim ? sim->cycle() : 0) + 500);
+  }
+  const auto* sim = sup.runner().status("sim");
+  if (sim != nullptr) {
+    std::printf("  sim after the four: cycle %llu, %llu missed, flags 0x%x\n", static_cast<unsigned long long>(sim->cycle()),
+                static_cast<unsigned long long>(sim->missed_cycles()), static_cast<unsigned>(sim->flags()));
+  }
+  sup.down("bench");
+  launcher::clean_stale_shm();
+  return 0;
+}
+
+int bench_realtime(double duration) {
+  // The ID-model graph on the wall clock at 1 kHz, pinned as
+  // deploy/arm_pd_realtime.xml pins it: the sim alone on CPU 0 at FIFO 60,
+  // the rest on CPU 1. In the middle, the ID model is swapped live for one
+  // with the robot's true masses (mass_scale 1.2 -> 1.0: the CAD corrected).
+  const std::string d = std::to_string(duration);
+  launcher::SupervisorOptions so;
+  so.graph_path = edited("arm_pd_id.xml",
+                         {{{"sim", "mode", "realtime"},
+                           {"sim", "duration", d},
+                           {"sim", "rt_priority", "60"},
+                           {"sim", "cpus", "0"},
+                           {"trajectory", "rt_priority", "50"},
+                           {"trajectory", "cpus", "1"},
+                           {"id_model", "rt_priority", "52"},
+                           {"id_model", "cpus", "1"},
+                           {"id_model", "sync", "latest"},
+                           {"wbo", "sync", "latest"},
+                           {"wbo", "rt_priority", "55"},
+                           {"wbo", "cpus", "1"}}},
+                         "realtime");
+  so.domain = g_domain;
+  launcher::Supervisor sup(so);
+  sup.up();
+  const std::uint64_t half = static_cast<std::uint64_t>(duration * 1000 / 2);
+  std::uint64_t missed_before = 0;
+  while (sup.step(std::chrono::milliseconds(2))) {
+    const auto* s = sup.runner().status("sim");
+    if (s != nullptr && s->cycle() >= half) {
+      missed_before = s->missed_cycles();
+      break;
+    }
+  }
+  launcher::SwapRequest req;
+  req.target = "id_model";
+  req.set = {{"mass_scale", "1.0"}};
+  sup.begin_swap(req);
+  while (sup.swapping() && sup.step(std::chrono::milliseconds(2))) {
+  }
+  const std::uint64_t missed_after_swap = sup.runner().status("sim")->missed_cycles();
+  while (!sup.sim_finished() && sup.step(std::chrono::milliseconds(5))) {
+  }
+  for (int i = 0; i < 30; ++i) sup.step(std::chrono::milliseconds(10));
+  const auto* sim = sup.runner().status("sim");
+  const auto& o = sup.swaps().back();
+  std::printf("real time, 1 kHz, %.0f s, arm PD+ID, ID model swapped live at %.0f s:\n", duration, duration / 2);
+  std::printf("  swap: %s, takeover at cycle %llu, %.2f s from the request, shadow max diff %.3g N m\n",
+              o.done ? "done" : ("FAILED " + o.why).c_str(), static_cast<unsigned long long>(o.takeover_cycle), o.seconds,
+              o.diff_max);
+  std::printf("  sim: %llu cycles, %llu missed in all (%llu before the swap, %llu during it), %llu late, "
+              "latency p99 %.1f us\n",
+              static_cast<unsigned long long>(sim->cycle()), static_cast<unsigned long long>(sim->missed_cycles()),
+              static_cast<unsigned long long>(missed_before),
+              static_cast<unsigned long long>(missed_after_swap - missed_before),
+              static_cast<unsigned long long>(sim->late_inputs()), sim->latency_us_p99());
+  sup.down("bench");
+  launcher::clean_stale_shm();
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app("skinwbc_deploy_bench: up, swap, failover and real-time-swap figures on the shipped graphs");
+  app.require_subcommand(1);
+  g_deploy = SKINWBC_DEPLOY_DIR;
+  app.add_option("--deploy", g_deploy, "the deploy/ folder");
+  app.add_option("--domain", g_domain, "DDS domain")->check(CLI::Range(0, 232));
+  int reps = 3;
+  double duration = 60.0;
+  auto* up = app.add_subcommand("up", "time from `up` to all-active per shipped graph");
+  up->add_option("--reps", reps, "runs per graph");
+  auto* sw = app.add_subcommand("swap", "live-swap takeover time");
+  sw->add_option("--reps", reps, "swaps in a row");
+  auto* fo = app.add_subcommand("failover", "kill -9 to noticed and to active again, per humanoid component");
+  auto* rt = app.add_subcommand("realtime", "missed cycles over a real-time run at 1 kHz with a swap in the middle");
+  rt->add_option("--duration", duration, "seconds")->check(CLI::PositiveNumber);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*up) return bench_up(reps);
+    if (*sw) return bench_swap(reps);
+    if (*fo) return bench_failover();
+    if (*rt) return bench_realtime(duration);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "skinwbc_deploy_bench: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
