@@ -72,6 +72,25 @@ void to_message(const Event& e, std::uint32_t serial, skinwbc::msg::GraphEvent& 
   copy_text(e.text, out.text());
 }
 
+GraphRunner::Member GraphRunner::make_member(const runtime::ComponentSpec& spec,
+                                             const std::string& graph_abs) const {
+  Member m;
+  m.name = spec.name;
+  m.policy = spec.restart;
+  m.max_restarts = spec.max_restarts;
+  m.is_sim = is_sim_executable(spec.executable);
+  m.spec.name = spec.name;
+  m.spec.executable = spec.executable;
+  m.spec.args = {"--graph", graph_abs, "--name", spec.name, "--domain", std::to_string(domain_)};
+  // Appended: a restarted instance writes after its predecessor's last words.
+  if (!options_.log_dir.empty()) m.spec.output_file = options_.log_dir + "/" + spec.name + ".log";
+  if (!options_.profile_path.empty()) {
+    m.spec.args.push_back("--dds-profile");
+    m.spec.args.push_back(options_.profile_path);
+  }
+  return m;
+}
+
 GraphRunner::GraphRunner(RunnerOptions options)
     : options_(std::move(options)),
       graph_(runtime::load_graph(options_.graph_path)),
@@ -85,24 +104,7 @@ GraphRunner::GraphRunner(RunnerOptions options)
     }
   }
   const std::string graph_abs = absolute(options_.graph_path);
-  for (const auto& name : names_) {
-    const auto& spec = graph_.component(name);
-    Member m;
-    m.name = name;
-    m.policy = spec.restart;
-    m.max_restarts = spec.max_restarts;
-    m.is_sim = is_sim_executable(spec.executable);
-    m.spec.name = name;
-    m.spec.executable = spec.executable;
-    m.spec.args = {"--graph", graph_abs, "--name", name, "--domain", std::to_string(domain_)};
-    // Appended: a restarted instance writes after its predecessor's last words.
-    if (!options_.log_dir.empty()) m.spec.output_file = options_.log_dir + "/" + name + ".log";
-    if (!options_.profile_path.empty()) {
-      m.spec.args.push_back("--dds-profile");
-      m.spec.args.push_back(options_.profile_path);
-    }
-    members_.push_back(std::move(m));
-  }
+  for (const auto& name : names_) members_.push_back(make_member(graph_.component(name), graph_abs));
   participant_ = std::make_unique<runtime::Participant>(
       "launcher", domain_,
       options_.profile_path.empty() ? runtime::default_profile_path() : options_.profile_path);
@@ -312,20 +314,7 @@ void GraphRunner::add_component(const std::string& graph_file, const std::string
   if (member(name) != nullptr) throw LaunchError("component '" + name + "' is already in the graph");
   const runtime::GraphSpec other = runtime::load_graph(graph_file);
   const runtime::ComponentSpec& spec = other.component(name);
-  Member m;
-  m.name = name;
-  m.policy = spec.restart;
-  m.max_restarts = spec.max_restarts;
-  m.is_sim = is_sim_executable(spec.executable);
-  m.spec.name = name;
-  m.spec.executable = spec.executable;
-  m.spec.args = {"--graph", absolute(graph_file), "--name", name, "--domain", std::to_string(domain_)};
-  if (!options_.log_dir.empty()) m.spec.output_file = options_.log_dir + "/" + name + ".log";
-  if (!options_.profile_path.empty()) {
-    m.spec.args.push_back("--dds-profile");
-    m.spec.args.push_back(options_.profile_path);
-  }
-  members_.push_back(std::move(m));
+  members_.push_back(make_member(spec, absolute(graph_file)));
   names_.push_back(name);
   graph_.components.push_back(spec);
 }

@@ -154,6 +154,8 @@ class GraphRunner {
     std::uint64_t cycle = 0;       // its newest reported cycle
     std::uint64_t sim_at_advance = 0;  // the sim's cycle when `cycle` last moved
   };
+  /// A member for `spec`, whose process reads the graph file `graph_abs`.
+  Member make_member(const runtime::ComponentSpec& spec, const std::string& graph_abs) const;
   Member* member(const std::string& name);
   const Member* member(const std::string& name) const;
   void spawn(Member& m);

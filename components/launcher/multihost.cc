@@ -140,6 +140,13 @@ std::string host_profile_xml(const runtime::GraphSpec& graph, const std::string&
     if (n != nullptr && std::string(n) == "skinwbc_participant") participant = p;
   }
   if (participant == nullptr) throw fail("no <participant profile_name=\"skinwbc_participant\">");
+  // The other participant profiles (skinwbc_participant_udp) name the
+  // local transports this host's profile replaces: they go too.
+  for (XMLElement* p = profiles->FirstChildElement("participant"); p != nullptr;) {
+    XMLElement* next = p->NextSiblingElement("participant");
+    if (p != participant) profiles->DeleteChild(p);
+    p = next;
+  }
   XMLElement* rtps = child(participant, "rtps");
   if (rtps == nullptr) throw fail("the participant profile has no <rtps>");
 

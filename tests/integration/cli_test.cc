@@ -10,6 +10,8 @@
 // message that says what is wrong.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <signal.h>
 
 #include <cstring>
@@ -147,7 +149,9 @@ TEST(Cli, ObserveRecordAndReplayTheArmGraph) {
   {
     test::GraphFixture fx(graph, kDomain);
     cli.start("record", {"record", run1, "--topics", "joint_state,torque_command", "--domain", domain, "--wait", "30"});
-    cli.start("echo", {"echo", "joint_state", "--count", "3", "--graph", graph, "--wait", "30"});
+    // 200: until the loop starts the sim re-sends cycle 0 every 50 ms, and
+    // echo prints what it gets, re-sends included.
+    cli.start("echo", {"echo", "joint_state", "--count", "200", "--graph", graph, "--wait", "30"});
     cli.start("hz", {"hz", "joint_state", "--count", std::to_string(kHzCount), "--domain", domain, "--wait", "30"});
 
     // -- topics: the graph's topics with their types and participants ---------
@@ -172,9 +176,9 @@ TEST(Cli, ObserveRecordAndReplayTheArmGraph) {
     std::printf("%s", echo.substr(0, 1500).c_str());
     EXPECT_NE(echo.find("topic joint_state: type JointState"), std::string::npos) << echo;
     const auto cycles = echoed_cycles(echo);
-    ASSERT_EQ(cycles.size(), 3u) << echo;
-    EXPECT_LT(cycles[0], cycles[1]);
-    EXPECT_LT(cycles[1], cycles[2]);
+    ASSERT_EQ(cycles.size(), 200u) << echo;
+    EXPECT_TRUE(std::is_sorted(cycles.begin(), cycles.end())) << "cycles in order (re-sends repeat one)";
+    EXPECT_LT(cycles.front(), cycles.back()) << "the loop ran while echo printed";
     // cycle and sim_time come first, the arrays cut to n_joints = 4
     EXPECT_NE(echo.find("(JointState)\n  cycle: "), std::string::npos) << echo;
     EXPECT_TRUE(std::regex_search(echo, std::regex("  cycle: [0-9]+\n  sim_time: [-0-9.e]+\n  stamp_ns: ")));

@@ -181,6 +181,8 @@ TEST(MultihostProfile, ReplacesOnlyTheParticipantsTransportsAndDiscovery) {
   EXPECT_EQ(addresses("initialPeersList"),
             (std::vector<std::string>{"10.213.7.1", "10.213.7.2", "10.213.7.3"}));
   EXPECT_EQ(builtin->FirstChildElement("metatrafficMulticastLocatorList"), nullptr);
+  EXPECT_EQ(part->NextSiblingElement("participant"), nullptr)
+      << "the other participant profiles name local transports: not in a host's profile";
   // The shipped discovery timing (lease announcements, initial burst) stays.
   EXPECT_EQ(print(builtin->FirstChildElement("discovery_config")),
             print(base_profiles->FirstChildElement("participant")
