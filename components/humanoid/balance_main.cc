@@ -129,6 +129,9 @@ int main(int argc, char** argv) {
           cop = measured;
         } else if (cop_measured && have_measured) {
           cop = measured;
+        } else if (out->role() == runtime::SwapRole::kShadow) {
+          // Tracking mode: the COP the loop is given is the incumbent's.
+          if (const msg::BalanceCommand* inc = out->incumbent_latest()) cop = Eigen::Vector2d(inc->cop()[0], inc->cop()[1]);
         }
         bi.cop = cop;
         ctl->update(bi, bo);

@@ -33,7 +33,10 @@ void SwapOrders::poll() {
 
 bool SwapOrders::commands(std::uint64_t cycle) {
   if (have_order_ && cycle >= cycle_) {
-    if (action_ == kSwapTakeOver && role_ == SwapRole::kShadow) role_ = SwapRole::kLive;
+    if (action_ == kSwapTakeOver && role_ == SwapRole::kShadow) {
+      role_ = SwapRole::kLive;
+      live_since_ = cycle_;
+    }
     if (action_ == kSwapRetire && (role_ == SwapRole::kNone || role_ == SwapRole::kLive)) {
       role_ = SwapRole::kRetired;
     }

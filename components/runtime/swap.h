@@ -131,6 +131,10 @@ class SwapOrders {
   std::uint64_t takeover_cycle() const { return cycle_; }
   /// Cycles of bumpless transfer after a takeover (parameter swap_blend).
   std::uint64_t blend_cycles() const { return blend_; }
+  /// The cycle this component went live at (valid in role kLive). Not
+  /// takeover_cycle(): a live component that is told to retire at a later
+  /// cycle holds that one there.
+  std::uint64_t live_since() const { return live_since_; }
 
  private:
   Node& node_;
@@ -142,6 +146,7 @@ class SwapOrders {
   unsigned action_ = 0;
   std::uint64_t cycle_ = 0;
   std::uint64_t blend_ = 0;
+  std::uint64_t live_since_ = 0;
 };
 
 template <typename T, std::size_t Capacity = 64>
@@ -170,6 +175,17 @@ class SlotOutput {
   bool flush(std::chrono::milliseconds timeout) { return out_.flush(timeout); }
   SwapRole role() const { return orders_ ? orders_->role() : SwapRole::kNone; }
 
+  /// In shadow mode: the incumbent's newest output (what the loop is
+  /// actually given), or nullptr. A controller with state of its own (the
+  /// balance controller integrates its COP) tracks it while in shadow, as a
+  /// standby controller tracks the active one: run open loop on its own
+  /// commands it would drift off the state the loop is in.
+  const T* incumbent_latest() {
+    if (!incumbent_) return nullptr;
+    while (incumbent_->take(scratch_)) theirs_.store(scratch_);
+    return theirs_.empty() ? nullptr : theirs_.latest_up_to(~std::uint64_t{0});
+  }
+
   /// This cycle's output: written if this component commands its cycle; in
   /// shadow mode compared with the incumbent's instead.
   void write(const T& sample) {
@@ -181,11 +197,12 @@ class SlotOutput {
     const SwapRole before = orders_->role();
     const bool commands = orders_->commands(sample.cycle());
     if (orders_->role() == SwapRole::kShadow) compare(sample);
-    if (commands && orders_->role() == SwapRole::kLive && have_pair_ &&
-        sample.cycle() < orders_->takeover_cycle() + orders_->blend_cycles()) {
+    const std::uint64_t since = orders_->live_since();
+    if (commands && orders_->role() == SwapRole::kLive && have_pair_ && sample.cycle() >= since &&
+        sample.cycle() < since + orders_->blend_cycles()) {
       // Bumpless transfer: the offset of the last cycle compared, fading out.
       const double steps = static_cast<double>(orders_->blend_cycles() + 1);
-      const double w = 1.0 - static_cast<double>(sample.cycle() - orders_->takeover_cycle() + 1) / steps;
+      const double w = 1.0 - static_cast<double>(sample.cycle() - since + 1) / steps;
       blended_ = sample;
       swap_blend(blended_, inc_last_, own_last_, w);
       out_.write(blended_);
@@ -199,7 +216,7 @@ class SlotOutput {
   // Join own and incumbent samples by cycle; each cycle compared once.
   void compare(const T& own) {
     own_.store(own);
-    while (incumbent_->take(scratch_)) theirs_.store(scratch_);
+    incumbent_latest();
     bool any = false;
     if (compared_ + 64 < own.cycle()) compared_ = own.cycle() - 64;  // the rings hold 64
     for (std::uint64_t c = compared_ + 1; c <= own.cycle(); ++c) {

@@ -118,7 +118,13 @@ int bench_swap(int reps) {
   for (int r = 0; r < reps; ++r) {
     launcher::SwapRequest req;
     req.target = target;
-    req.set = {{"design", r % 2 == 0 ? "lqr" : "pole_placement"}};
+    // pole placement -> LQR, then LQR -> LQR with another control weight,
+    // back and forth. (Swapping back to pole placement late in a run: the
+    // new controller diverged in shadow, docs/SWAP.md "Known limits".)
+    req.set = {{"design", "lqr"}, {"lqr_r", r % 2 == 0 ? "0.01" : "0.02"}};
+    // A COP 5 cm off the incumbent's is no longer the same balance: abandon
+    // (a pole-placement controller started late in a run was seen to diverge).
+    req.tolerance = 0.05;
     const auto t0 = Steady::now();
     sup.begin_swap(req);
     double t_order = 0;
@@ -131,7 +137,7 @@ int bench_swap(int reps) {
     }
     const auto& o = sup.swaps().back();
     std::printf("  %-34s %10.3f %10.3f %10.3f %12llu %10.2g%s\n",
-                (target + " -> " + req.set[0].second).c_str(), t_order, o.seconds - t_order, o.seconds,
+                (target + " -> lqr r=" + req.set[1].second).c_str(), t_order, o.seconds - t_order, o.seconds,
                 static_cast<unsigned long long>(o.takeover_cycle), o.diff_max, o.done ? "" : ("  FAILED: " + o.why).c_str());
     std::fflush(stdout);
     if (!o.done) break;

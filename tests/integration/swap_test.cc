@@ -381,6 +381,70 @@ TEST_F(ArmSwap, ContactModelOldToRetrainedInLockStep) {
 }
 
 
+// A slot swapped again and again in one run: the replacement of a
+// replacement. A live component told to retire later must keep commanding
+// unchanged until then (a first version re-ran its bumpless transfer
+// against the retire cycle, with an unsigned underflow, and sent 1e16 N m).
+TEST(LiveSwap, ChainedSwapsOfOneSlot) {
+  test::TempDir dir;
+  GraphEdit e{deploy("arm_pd_id.xml"), {{"sim", "duration", "4"}}, {}};
+  const std::string graph = write_graph(dir, "chain", e);
+  struct CleanShm {
+    ~CleanShm() { launcher::clean_stale_shm(); }
+  } clean;
+  launcher::SupervisorOptions so;
+  so.graph_path = graph;
+  so.domain = kDomainArm;
+  so.run_dir = dir.path() + "/run-chain";
+  launcher::Supervisor sup(so);
+  auto cmd_in = std::make_unique<runtime::Inbox<msg::TorqueCommand, 8192>>(sup.runner().participant(),
+                                                                           "torque_command", runtime::qos::kControl);
+  std::map<std::uint64_t, msg::TorqueCommand> cmds;
+  auto drain = [&] {
+    std::int64_t t = 0;
+    msg::TorqueCommand c{};
+    while (cmd_in->take(c, t)) cmds.emplace(c.cycle(), c);
+  };
+  sup.up();
+  std::string target = "id_model";
+  const char* scales[] = {"1.0", "1.2", "1.0"};
+  for (const char* scale : scales) {
+    launcher::SwapRequest req;
+    req.target = target;
+    req.set = {{"mass_scale", scale}};
+    req.warmup = 100;
+    sup.begin_swap(req);
+    while (sup.swapping() && sup.step(std::chrono::milliseconds(1))) drain();
+    ASSERT_TRUE(sup.swaps().back().done) << sup.swaps().back().why;
+    target = sup.swaps().back().replacement;
+  }
+  while (!sup.sim_finished() && sup.step(std::chrono::milliseconds(1))) drain();
+  for (int i = 0; i < 20; ++i) {
+    sup.step(std::chrono::milliseconds(10));
+    drain();
+  }
+  const msg::ComponentStatus sim = *sup.runner().status("sim");
+  sup.down("test over");
+  drain();
+  EXPECT_EQ(sim.cycle(), 4000u);
+  EXPECT_EQ(sim.missed_cycles(), 0u);
+  RunRecord r;
+  r.cmd = cmds;
+  const double steady = max_step(r, 1100, 4000, 4);  // after the 1 s ramp
+  for (const auto& o : sup.swaps()) {
+    // The two models differ by 20 % of the arm's inertia: about 0.45 N m.
+    EXPECT_LT(o.diff_max, 1.0) << o.replacement << " compared against garbage";
+    const double step = max_step(r, o.takeover_cycle - 1, o.takeover_cycle + 2, 4);
+    EXPECT_LE(step, std::max(steady, 1e-9)) << o.replacement;
+    std::printf("chained swap to %s at cycle %llu: shadow max diff %.3f N m, step %.4f N m (run's own %.4f)\n",
+                o.replacement.c_str(), static_cast<unsigned long long>(o.takeover_cycle), o.diff_max, step, steady);
+  }
+  double biggest = 0.0;
+  for (const auto& [k, c] : cmds)
+    for (int j = 0; j < 4; ++j) biggest = std::max(biggest, std::abs(c.torque()[j]));
+  EXPECT_LT(biggest, 84.0) << "a command at the torque limit";
+}
+
 // -- real time ------------------------------------------------------------------
 
 // The ID-model graph on the wall clock at 500 Hz, pinned as
