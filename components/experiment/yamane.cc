@@ -78,8 +78,7 @@ Recorded run_graph(const YamaneOptions& o, const Run& run) {
   put(sim, "duration", dur);
   if (!run.pushes.empty()) put(sim, "pushes", run.pushes);
   put(sim, "expect_truth_readers", "1");
-  auto* traj = find_component(g, "trajectory");
-  put(traj, "motion_file", o.deploy_dir + "/" + param_of(traj, "motion_file"));
+  launcher::anchor_relative_paths(g, o.deploy_dir);
   auto* wbo = find_component(g, "wbo");
   put(wbo, "expect_forces_readers", "1");
   if (!run.solver.empty()) put(wbo, "solver", run.solver);

@@ -31,6 +31,7 @@
 #include "components/launcher/events.h"
 #include "components/launcher/graph_runner.h"
 #include "components/launcher/multihost.h"
+#include "components/runtime/msg_text.h"
 #include "components/runtime/dds.h"
 #include "components/runtime/types.h"
 
@@ -54,12 +55,6 @@ void say(const std::string& host, const std::string& line) {
   std::lock_guard<std::mutex> lock(print_mu);
   std::printf("agent %s: %s\n", host.c_str(), line.c_str());
   std::fflush(stdout);
-}
-
-std::string text_of(const unsigned char* bytes, std::size_t n) {
-  std::size_t len = 0;
-  while (len < n && bytes[len] != 0) ++len;
-  return std::string(reinterpret_cast<const char*>(bytes), len);
 }
 
 /// Logs every participant this agent's own participant discovers, with the
@@ -157,7 +152,7 @@ int run_agent(const AgentOptions& o) {
     auto down_requested = [&] {
       while (commands.take(cmd)) {
         if (cmd.verb() != static_cast<unsigned>(CommandVerb::kDown)) continue;
-        const std::string target = text_of(cmd.target().data(), cmd.target().size());
+        const std::string target = runtime::text_of(cmd.target());
         if (target.empty() || target == graph.name || target == o.host) {
           stop_reason = "graph_command down (serial " + std::to_string(cmd.serial()) + ")";
           return true;

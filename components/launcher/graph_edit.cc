@@ -37,6 +37,14 @@ void set_param(tinyxml2::XMLElement* component, const std::string& name, const s
   p->SetAttribute("value", value.c_str());
 }
 
+void anchor_relative_paths(tinyxml2::XMLElement* graph, const std::string& from_dir) {
+  auto anchored = [&](const char* path) { return path[0] == '/' ? std::string(path) : from_dir + "/" + path; };
+  for (auto* c = graph->FirstChildElement("component"); c != nullptr; c = c->NextSiblingElement("component")) {
+    if (const char* m = find_param(c, "motion_file")) set_param(c, "motion_file", anchored(m));
+    if (const char* f = c->Attribute("config")) c->SetAttribute("config", anchored(f).c_str());
+  }
+}
+
 void remove_param(tinyxml2::XMLElement* component, const std::string& name) {
   for (auto* p = component->FirstChildElement("param"); p != nullptr;) {
     auto* next = p->NextSiblingElement("param");

@@ -37,6 +37,12 @@ bool remove_input(tinyxml2::XMLElement* component, const std::string& topic);
 /// Removes the component's <output topic="TOPIC">; false if it had none.
 bool remove_output(tinyxml2::XMLElement* component, const std::string& topic);
 
+/// For a copy of a graph written to another folder: makes every relative
+/// file named relative to the graph's folder (the trajectory's
+/// `motion_file`, a component's `config=`) absolute against `from_dir`,
+/// the original's folder. Absolute ones stay.
+void anchor_relative_paths(tinyxml2::XMLElement* graph, const std::string& from_dir);
+
 /// Removes component NAME from the graph, and from every other component
 /// the optional inputs that nobody produces any more (a required input left
 /// unproduced stays: check_graph then reports it, since its consumer needs

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "components/launcher/graph_check.h"
+#include "components/runtime/msg_text.h"
 #include "components/runtime/types.h"
 
 namespace skinwbc::launcher {
@@ -32,31 +33,8 @@ std::string absolute(const std::string& path) {
   return path;
 }
 
-std::int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+bool is_sim_executable(const std::string& exe) { return runtime::executable_name(exe) == "skinwbc_sim"; }
 
-bool is_sim_executable(const std::string& exe) {
-  const auto slash = exe.find_last_of('/');
-  return (slash == std::string::npos ? exe : exe.substr(slash + 1)) == "skinwbc_sim";
-}
-
-template <std::size_t N>
-void copy_text(const std::string& s, std::array<std::uint8_t, N>& out) {
-  out.fill(0);
-  std::memcpy(out.data(), s.data(), std::min(s.size(), N - 1));
-}
-
-const char* policy_name(RestartPolicy p) {
-  switch (p) {
-    case RestartPolicy::kNever: return "never";
-    case RestartPolicy::kOnFailure: return "on-failure";
-    case RestartPolicy::kAlways: return "always";
-  }
-  return "?";
-}
 }  // namespace
 
 void to_message(const Event& e, std::uint32_t serial, skinwbc::msg::GraphEvent& out) {
@@ -68,8 +46,8 @@ void to_message(const Event& e, std::uint32_t serial, skinwbc::msg::GraphEvent& 
   out.pid(static_cast<std::int32_t>(e.pid));
   out.detail(static_cast<std::int32_t>(e.detail));
   out.reply_to(0);
-  copy_text(e.component, out.subject());
-  copy_text(e.text, out.text());
+  runtime::set_text(out.subject(), e.component);
+  runtime::set_text(out.text(), e.text);
 }
 
 GraphRunner::Member GraphRunner::make_member(const runtime::ComponentSpec& spec,
@@ -96,7 +74,8 @@ GraphRunner::GraphRunner(RunnerOptions options)
       graph_(runtime::load_graph(options_.graph_path)),
       domain_(options_.domain >= 0 ? options_.domain : graph_.domain) {
   if (options_.edit_spec) options_.edit_spec(graph_);
-  check_graph(graph_), runtime::use_graph_qos(graph_);  // before anything starts (graph_check.h)
+  check_graph(graph_);
+  runtime::use_graph_qos(graph_);  // before anything starts (graph_check.h)
   for (const auto& c : graph_.components) {
     if (options_.only.empty() ||
         std::find(options_.only.begin(), options_.only.end(), c.name) != options_.only.end()) {
@@ -141,7 +120,7 @@ void GraphRunner::emit(EventKind kind, const std::string& component, pid_t pid, 
   e.detail = detail;
   e.text = text;
   e.steady = std::chrono::steady_clock::now();
-  e.realtime_ns = realtime_ns();
+  e.realtime_ns = runtime::realtime_ns();
   e.cycle = sim_cycle_;
   e.sim_time = sim_time_;
   events_.push_back(e);
@@ -201,7 +180,7 @@ void GraphRunner::on_exit(const ProcessExit& e) {
   if (m->restarts >= m->max_restarts) {
     fatal_.push_back(e);
     emit(EventKind::kGaveUp, m->name, e.pid, m->restarts,
-         "restart=" + std::string(policy_name(m->policy)) + ": " + std::to_string(m->restarts) +
+         "restart=" + std::string(runtime::to_string(m->policy)) + ": " + std::to_string(m->restarts) +
              " restarts made, max_restarts " + std::to_string(m->max_restarts));
     return;
   }
@@ -215,7 +194,7 @@ void GraphRunner::on_exit(const ProcessExit& e) {
   ++m->restarts;
   emit(EventKind::kRestarted, m->name, m->pid, m->restarts,
        "restart " + std::to_string(m->restarts) + " of " + std::to_string(m->max_restarts) +
-           " (restart=" + policy_name(m->policy) + ")");
+           " (restart=" + runtime::to_string(m->policy) + ")");
 }
 
 void GraphRunner::poll() {

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "components/launcher/graph_check.h"
+#include "components/launcher/graph_edit.h"
 #include "components/runtime/swap.h"
 #include "components/runtime/msg_text.h"
 #include "components/runtime/types.h"
@@ -37,11 +38,7 @@ std::string fmt(double v, int prec = 3) {
   return buf;
 }
 
-bool is_sim(const runtime::ComponentSpec& c) {
-  const auto slash = c.executable.find_last_of('/');
-  return (slash == std::string::npos ? c.executable : c.executable.substr(slash + 1)) ==
-         "skinwbc_sim";
-}
+bool is_sim(const runtime::ComponentSpec& c) { return runtime::executable_name(c.executable) == "skinwbc_sim"; }
 
 }  // namespace
 
@@ -181,7 +178,7 @@ bool Supervisor::step(std::chrono::milliseconds wait) {
   const auto now = Steady::now();
   progress_.emplace_back(now, loop_cycle());
   while (progress_.size() > 2 && now - progress_.front().first > std::chrono::seconds(2)) {
-    progress_.erase(progress_.begin());
+    progress_.pop_front();
   }
   handle_commands();
   if (swap_) advance_swap();
@@ -252,43 +249,19 @@ void Supervisor::down(const std::string& why, std::chrono::milliseconds grace) {
 
 std::string Supervisor::write_swap_graph(const SwapRequest& req, const std::string& replacement,
                                          int strength) {
+  // The file that defines the target: the graph's own, or that of the swap
+  // that brought it in. Its element is copied, so the replacement gets the
+  // target's wiring, slot and parameters exactly as written.
+  const auto it = graph_of_.find(req.target);
+  const std::string source = it != graph_of_.end() ? it->second : runner_->graph().file;
   tinyxml2::XMLDocument doc;
-  if (doc.LoadFile(runner_->graph().file.c_str()) != tinyxml2::XML_SUCCESS) {
-    throw std::runtime_error("cannot re-read " + runner_->graph().file + ": " + doc.ErrorStr());
+  if (doc.LoadFile(source.c_str()) != tinyxml2::XML_SUCCESS) {
+    throw std::runtime_error("cannot re-read " + source + ": " + doc.ErrorStr());
   }
   tinyxml2::XMLElement* root = doc.RootElement();
-  tinyxml2::XMLElement* incumbent = nullptr;
-  for (auto* c = root->FirstChildElement("component"); c; c = c->NextSiblingElement("component")) {
-    if (req.target == c->Attribute("name")) incumbent = c;
-  }
-  tinyxml2::XMLElement* repl = nullptr;
-  if (incumbent != nullptr) {
-    repl = incumbent->DeepClone(&doc)->ToElement();
-  } else {
-    // A component swapped in earlier: it lives in that swap's graph only.
-    const auto& spec = runner_->graph().component(req.target);
-    repl = doc.NewElement("component");
-    repl->SetAttribute("name", spec.name.c_str());
-    repl->SetAttribute("executable", spec.executable.c_str());
-    if (!spec.slot.empty()) repl->SetAttribute("slot", spec.slot.c_str());
-    for (const auto& port : spec.inputs) {
-      auto* e = repl->InsertNewChildElement("input");
-      e->SetAttribute("topic", port.topic.c_str());
-      e->SetAttribute("type", port.type.c_str());
-      if (port.optional) e->SetAttribute("optional", "true");
-    }
-    for (const auto& port : spec.outputs) {
-      auto* e = repl->InsertNewChildElement("output");
-      e->SetAttribute("topic", port.topic.c_str());
-      e->SetAttribute("type", port.type.c_str());
-    }
-    for (const auto& prm : spec.params) {
-      if (prm.name == runtime::kSwapShadowParam || prm.name == runtime::kSwapBlendParam) continue;
-      auto* e = repl->InsertNewChildElement("param");
-      e->SetAttribute("name", prm.name.c_str());
-      e->SetAttribute("value", prm.value.c_str());
-    }
-  }
+  tinyxml2::XMLElement* incumbent = find_component(root, req.target);
+  if (incumbent == nullptr) throw std::logic_error(source + " has no component '" + req.target + "'");
+  tinyxml2::XMLElement* repl = incumbent->DeepClone(&doc)->ToElement();
   if (!req.with.empty()) {
     // The replacement's element from a file: its executable and parameters;
     // the slot, wiring and strength stay the slot's.
@@ -313,35 +286,19 @@ std::string Supervisor::write_swap_graph(const SwapRequest& req, const std::stri
   }
   repl->SetAttribute("name", replacement.c_str());
   repl->SetAttribute("strength", strength);
-  // A config file is named relative to the original graph's folder.
-  const auto& spec = runner_->graph().component(req.target);
-  if (!spec.config.empty()) repl->SetAttribute("config", spec.config.c_str());
-  auto set_param = [&](const std::string& name, const std::string& value) {
-    for (auto* p = repl->FirstChildElement("param"); p; p = p->NextSiblingElement("param")) {
-      if (name == p->Attribute("name")) {
-        p->SetAttribute("value", value.c_str());
-        return;
-      }
-    }
-    auto* p = repl->InsertNewChildElement("param");
-    p->SetAttribute("name", name.c_str());
-    p->SetAttribute("value", value.c_str());
-  };
   for (const auto& name : req.unset) {
-    bool found = false;
-    for (auto* p = repl->FirstChildElement("param"); p; p = p->NextSiblingElement("param")) {
-      if (name == p->Attribute("name")) {
-        repl->DeleteChild(p);
-        found = true;
-        break;
-      }
+    if (find_param(repl, name) == nullptr) {
+      throw std::invalid_argument("--unset " + name + ": '" + req.target + "' has no such parameter");
     }
-    if (!found) throw std::invalid_argument("--unset " + name + ": '" + req.target + "' has no such parameter");
+    remove_param(repl, name);
   }
-  for (const auto& [k, v] : req.set) set_param(k, v);
-  set_param(runtime::kSwapShadowParam, "true");
-  set_param(runtime::kSwapBlendParam, std::to_string(req.blend));
+  for (const auto& [k, v] : req.set) set_param(repl, k, v);
+  set_param(repl, runtime::kSwapShadowParam, "true");
+  set_param(repl, runtime::kSwapBlendParam, std::to_string(req.blend));
   root->InsertEndChild(repl);
+  // The copy lives in the run directory: files named relative to the
+  // graph's folder (a config file, a motion file) are anchored there.
+  anchor_relative_paths(root, fs::path(runner_->graph().file).parent_path().string());
   const std::string path = run_dir_ + "/swap-" + std::to_string(swap_count_) + "-" + replacement + ".xml";
   if (doc.SaveFile(path.c_str()) != tinyxml2::XML_SUCCESS) {
     throw std::runtime_error("cannot write " + path);
@@ -424,6 +381,7 @@ void Supervisor::finish_swap(bool done, const std::string& why) {
                       "); " + fmt(out.seconds) + " s");
     auto it = std::find(order_.begin(), order_.end(), st.req.target);
     if (it != order_.end()) *it = st.replacement;
+    graph_of_[st.replacement] = st.graph_file;
   } else {
     runner_->stop_component(st.replacement);
     runner_->emit(EventKind::kSwapAborted, st.replacement, 0, 0,

@@ -34,6 +34,7 @@
 /// Every step is an event; the command's caller gets the outcome.
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
@@ -139,6 +140,7 @@ class Supervisor {
   std::unique_ptr<runtime::Reader<msg::GraphCommand>> commands_in_;
   std::unique_ptr<runtime::Writer<msg::SwapCommand>> swap_out_;
   std::vector<std::string> order_;
+  std::map<std::string, std::string> graph_of_;  // a swapped-in component -> the file defining it
   std::uint32_t serial_ = 0;
   std::uint32_t reply_to_ = 0;  // set while handling a command
   std::uint32_t orders_ = 0;
@@ -148,7 +150,7 @@ class Supervisor {
   std::optional<SwapState> swap_;
   std::vector<SwapOutcome> outcomes_;
   // The loop's progress as the sim reports it, for the takeover margin.
-  std::vector<std::pair<std::chrono::steady_clock::time_point, std::uint64_t>> progress_;
+  std::deque<std::pair<std::chrono::steady_clock::time_point, std::uint64_t>> progress_;
   msg::GraphCommand command_{};
 };
 

@@ -49,6 +49,7 @@
 
 #include "components/recorder/recording.h"
 #include "components/recorder/topic_recorder.h"
+#include "components/runtime/msg_text.h"
 #include "components/runtime/clock.h"
 #include "components/runtime/inbox.h"
 #include "components/runtime/node.h"
@@ -97,17 +98,6 @@ std::vector<TopicSpec> parse_topics(runtime::ParamSet& p, const std::string& lis
   return out;
 }
 
-std::unique_ptr<TopicRecorder> make_recorder(runtime::Participant& part, const TopicSpec& s,
-                                             const std::string& dir) {
-  return recording::make_topic_recorder(part, s.topic, s.type, nullptr, dir);
-}
-
-std::int64_t unix_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -141,12 +131,13 @@ int main(int argc, char** argv) {
     }
 
     std::vector<std::unique_ptr<TopicRecorder>> recorders;
-    for (const auto& s : topics) recorders.push_back(make_recorder(node.participant(), s, dir));
+    for (const auto& s : topics)
+      recorders.push_back(recording::make_topic_recorder(node.participant(), s.topic, s.type, nullptr, dir));
 
     recording::RunManifest manifest;
     manifest.graph = node.graph().name;
     manifest.component = node.name();
-    manifest.started_unix_ns = unix_ns();
+    manifest.started_unix_ns = runtime::realtime_ns();
     auto summarise = [&] {
       manifest.topics.clear();
       for (const auto& r : recorders) manifest.topics.push_back(r->summary());
@@ -186,7 +177,7 @@ int main(int argc, char** argv) {
 
     for (auto& r : recorders) r->finish();
     summarise();
-    manifest.stopped_unix_ns = unix_ns();
+    manifest.stopped_unix_ns = runtime::realtime_ns();
     recording::write_manifest(dir, manifest);
 
     std::printf("record '%s': %zu topic(s) -> %s\n", node.name().c_str(), recorders.size(), dir.c_str());

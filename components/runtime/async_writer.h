@@ -32,9 +32,6 @@ class AsyncWriter {
  public:
   AsyncWriter(Participant& p, const std::string& topic_name, const char* qos_profile)
       : writer_(p, topic_name, qos_profile), thread_([this] { run(); }) {}
-  /// With an ownership strength (see Writer).
-  AsyncWriter(Participant& p, const std::string& topic_name, const char* qos_profile, int strength)
-      : writer_(p, topic_name, qos_profile, strength), thread_([this] { run(); }) {}
   ~AsyncWriter() {
     {
       std::lock_guard<std::mutex> lock(mu_);

@@ -19,7 +19,6 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
-#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <map>
@@ -149,14 +148,6 @@ class Writer {
   Writer(Participant& p, const std::string& topic_name, const char* qos_profile)
       : Writer(p, topic_name,
                p.wire(topic_name, MsgTraits<T>::kName, PortDirection::kWrite, qos_profile)) {}
-  /// The profile's QoS with ownership strength `strength` (meaningful with
-  /// EXCLUSIVE ownership, e.g. qos::kControlExclusive): set before the
-  /// writer exists, so every reader discovers it with its strength. The
-  /// wiring policy still checks the topic.
-  Writer(Participant& p, const std::string& topic_name, const char* qos_profile, int strength)
-      : Writer(p, topic_name, with_strength(p.wire(topic_name, MsgTraits<T>::kName,
-                                                   PortDirection::kWrite, qos_profile),
-                                            strength)) {}
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
@@ -194,10 +185,6 @@ class Writer {
   Writer(Participant& p, const std::string& topic_name, const EndpointChoice& choice)
       : topic_name_(topic_name) {
     writer_ = create_writer(p, p.topic<T>(topic_name), choice, topic_name);
-  }
-  static EndpointChoice with_strength(EndpointChoice c, int strength) {
-    c.strength = strength;
-    return c;
   }
 
   std::string topic_name_;

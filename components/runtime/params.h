@@ -107,6 +107,13 @@ std::string known_types();
 /// "never", "on-failure", "always".
 const char* to_string(RestartPolicy p);
 
+/// The file name of an executable given with or without a path
+/// ("build/bin/skinwbc_sim" -> "skinwbc_sim").
+inline std::string executable_name(const std::string& exe) {
+  const auto slash = exe.find_last_of('/');
+  return slash == std::string::npos ? exe : exe.substr(slash + 1);
+}
+
 /// Parse a graph file. Throws ConfigError (file:line: what) on any problem.
 GraphSpec load_graph(const std::string& path);
 /// Parse graph XML held in memory; `origin` names it in error messages.

@@ -8,32 +8,6 @@
 namespace skinwbc::runtime {
 namespace {
 
-/// The shipped executables' inputs and outputs under their default topic
-/// names: the wiring of a component whose graph entry declares none.
-struct DefaultWiring {
-  const char* executable;
-  std::vector<const char*> required;  // inputs it waits for (death propagates)
-  std::vector<const char*> outputs;
-};
-
-const std::vector<DefaultWiring>& default_wiring() {
-  static const std::vector<DefaultWiring> table = {
-      {"skinwbc_sim", {}, {"joint_state", "foot_ft", "humanoid_truth", "skin_raw", "ft_raw", "contact_truth"}},
-      {"skinwbc_trajectory_source", {"joint_state"}, {"reference"}},
-      {"skinwbc_skin_reader", {"skin_raw"}, {"skin"}},
-      {"skinwbc_ft_reader", {"ft_raw"}, {"ft"}},
-      {"skinwbc_gating_classifier", {"skin", "ft"}, {"experts"}},
-      {"skinwbc_gp_expert", {"joint_state", "ft", "experts"}, {"tau_cm"}},
-      {"skinwbc_id_model", {"joint_state", "reference"}, {"tau_id"}},
-      // The reference is optional: without it the last one is held.
-      {"skinwbc_humanoid_id", {"joint_state", "foot_ft"}, {"dynamics"}},
-      {"skinwbc_balance", {"dynamics"}, {"balance"}},
-      // The optimizer degrades rather than waits: no required inputs.
-      {"skinwbc_wbo", {}, {"torque_command", "control_terms", "tracking", "contact_forces"}},
-  };
-  return table;
-}
-
 /// Inputs the shipped executables never wait for, whatever a graph
 /// declares: they run degraded without them (docs/SUPERVISION.md). "*": all.
 /// Without this a loop's cycle would make every component dead with one:
@@ -60,11 +34,6 @@ bool degrades_without(const std::string& exe, const std::string& topic) {
     }
   }
   return false;
-}
-
-std::string base_name(const std::string& exe) {
-  const auto slash = exe.find_last_of('/');
-  return slash == std::string::npos ? exe : exe.substr(slash + 1);
 }
 
 /// Which instance of component `b` the event's subject names: 0 for "b"
@@ -94,20 +63,13 @@ PeerHealth::PeerHealth(const GraphSpec& graph, const std::string& self, Particip
   }
   for (std::size_t i = 0; i < graph.components.size(); ++i) {
     const auto& c = graph.components[i];
-    const std::string exe = base_name(c.executable);
+    const std::string exe = executable_name(c.executable);
+    // Every component declares its wiring (check_graph refuses one that does not).
     std::vector<std::string> required, outputs;
-    if (!c.inputs.empty() || !c.outputs.empty()) {
-      for (const auto& in : c.inputs) {
-        if (!in.optional && !degrades_without(exe, in.topic)) required.push_back(in.topic);
-      }
-      for (const auto& out : c.outputs) outputs.push_back(out.topic);
-    } else {
-      for (const auto& w : default_wiring()) {
-        if (exe != w.executable) continue;
-        required.assign(w.required.begin(), w.required.end());
-        outputs.assign(w.outputs.begin(), w.outputs.end());
-      }
+    for (const auto& in : c.inputs) {
+      if (!in.optional && !degrades_without(exe, in.topic)) required.push_back(in.topic);
     }
+    for (const auto& out : c.outputs) outputs.push_back(out.topic);
     for (const auto& t : outputs) topics_[static_cast<std::size_t>(topic_index(t, true))].producers.push_back(static_cast<int>(i));
     for (const auto& t : required) components_[i].required.push_back(topic_index(t, true));
   }

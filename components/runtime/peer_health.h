@@ -34,9 +34,6 @@
 ///
 /// The wiring comes from the graph's <input>/<output> declarations
 /// (ComponentSpec::inputs/outputs; optional inputs do not propagate death).
-/// A component that declares none gets its executable's default wiring
-/// (the shipped executables with their default topic names,
-/// peer_health.cc), so graphs written before explicit wiring still work.
 ///
 /// In real-time mode an input may also be stale: its newest sample is more
 /// than `stale_cycles` older than the cycle being served (usable()).

@@ -151,6 +151,47 @@ namespace {
 /// Arrival times over a sliding window and the statistics of their
 /// intervals. Arrival is when Fast DDS's receive thread handed the sample
 /// over (runtime::Inbox), not when this loop got to it.
+/// Interval statistics of arrival times, accumulated one arrival at a time
+/// (the total over a run of any length keeps nothing but these sums).
+class Intervals {
+ public:
+  struct Stats {
+    std::size_t n = 0;
+    double span_s = 0, rate_hz = 0, mean_s = 0, min_s = 0, max_s = 0, std_s = 0;
+  };
+  void add(std::int64_t t_ns) {
+    if (n_ > 0) {
+      const double dt = static_cast<double>(t_ns - prev_) * 1e-9;
+      sum_ += dt;
+      sum2_ += dt * dt;
+      min_ = std::min(min_, dt);
+      max_ = std::max(max_, dt);
+    }
+    prev_ = t_ns;
+    ++n_;
+  }
+  std::size_t count() const { return n_; }
+  Stats stats() const {
+    Stats s;
+    s.n = n_;
+    if (n_ < 2) return s;
+    const double k = static_cast<double>(n_ - 1);
+    s.span_s = sum_;
+    s.mean_s = sum_ / k;
+    s.rate_hz = sum_ > 0 ? k / sum_ : 0.0;
+    s.min_s = min_;
+    s.max_s = max_;
+    s.std_s = std::sqrt(std::max(0.0, sum2_ / k - s.mean_s * s.mean_s));
+    return s;
+  }
+
+ private:
+  std::size_t n_ = 0;
+  std::int64_t prev_ = 0;
+  double sum_ = 0, sum2_ = 0, min_ = 1e300, max_ = 0;
+};
+
+/// The arrivals of the last `window` seconds.
 class RateWindow {
  public:
   explicit RateWindow(double window_s) : window_ns_(static_cast<std::int64_t>(window_s * 1e9)) {}
@@ -158,32 +199,10 @@ class RateWindow {
     arrivals_.push_back(t_ns);
     while (arrivals_.size() > 2 && arrivals_.back() - arrivals_.front() > window_ns_) arrivals_.pop_front();
   }
-  struct Stats {
-    std::size_t n = 0;
-    double span_s = 0, rate_hz = 0, mean_s = 0, min_s = 0, max_s = 0, std_s = 0;
-  };
-  Stats stats() const { return stats_of(arrivals_.begin(), arrivals_.end()); }
-  template <typename It>
-  static Stats stats_of(It begin, It end) {
-    Stats s;
-    s.n = static_cast<std::size_t>(std::distance(begin, end));
-    if (s.n < 2) return s;
-    double sum = 0, sum2 = 0, mn = 1e300, mx = 0;
-    for (It a = begin, b = std::next(begin); b != end; ++a, ++b) {
-      const double dt = static_cast<double>(*b - *a) * 1e-9;
-      sum += dt;
-      sum2 += dt * dt;
-      mn = std::min(mn, dt);
-      mx = std::max(mx, dt);
-    }
-    const double k = static_cast<double>(s.n - 1);
-    s.span_s = sum;
-    s.mean_s = sum / k;
-    s.rate_hz = sum > 0 ? k / sum : 0.0;
-    s.min_s = mn;
-    s.max_s = mx;
-    s.std_s = std::sqrt(std::max(0.0, sum2 / k - s.mean_s * s.mean_s));
-    return s;
+  Intervals::Stats stats() const {
+    Intervals in;
+    for (std::int64_t t : arrivals_) in.add(t);
+    return in.stats();
   }
 
  private:
@@ -191,7 +210,7 @@ class RateWindow {
   std::deque<std::int64_t> arrivals_;
 };
 
-void print_stats(const char* what, const std::string& topic, const RateWindow::Stats& s,
+void print_stats(const char* what, const std::string& topic, const Intervals::Stats& s,
                  const recording::CycleTracker& cycles) {
   std::printf(
       "%s %s: rate %.1f Hz over %zu msgs in %.4f s; interval mean %.4f ms min %.4f ms max %.4f ms "
@@ -209,20 +228,20 @@ int hz_typed(Discovery& d, const TopicInfo& t, const char* profile, double windo
   auto inbox = std::make_unique<runtime::Inbox<T, 1024>>(d.participant(), t.name, profile);
   const auto& layout = recording::layout_of<T>();
   RateWindow window(window_s);
-  std::vector<std::int64_t> all;  // every arrival, for the final summary
+  Intervals total;  // every arrival, for the final summary
   recording::CycleTracker cycles;
   auto sample = std::make_unique<T>();
   auto& stop = stop_flag();
   const std::int64_t start = runtime::monotonic_ns();
   const std::int64_t end = duration_s > 0 ? start + static_cast<std::int64_t>(duration_s * 1e9) : INT64_MAX;
   std::int64_t next_report = start + 1'000'000'000;
-  while (!stop.load() && (count <= 0 || static_cast<long>(all.size()) < count)) {
+  while (!stop.load() && (count <= 0 || static_cast<long>(total.count()) < count)) {
     const std::int64_t now = runtime::monotonic_ns();
     if (now >= end) break;
     inbox->wait_until(std::min({now + 100'000'000, next_report, end}));
     std::int64_t arrival = 0;
-    while ((count <= 0 || static_cast<long>(all.size()) < count) && inbox->take(*sample, arrival)) {
-      all.push_back(arrival);
+    while ((count <= 0 || static_cast<long>(total.count()) < count) && inbox->take(*sample, arrival)) {
+      total.add(arrival);
       window.add(arrival);
       cycles.observe(layout.source(sample.get()), layout.cycle(sample.get()));
     }
@@ -232,11 +251,11 @@ int hz_typed(Discovery& d, const TopicInfo& t, const char* profile, double windo
     }
   }
   const std::uint64_t dropped = inbox->dropped();
-  print_stats("total", t.name, RateWindow::stats_of(all.begin(), all.end()), cycles);
+  print_stats("total", t.name, total.stats(), cycles);
   if (dropped > 0) std::printf("warning: %llu samples dropped by this tool's own queue\n",
                                static_cast<unsigned long long>(dropped));
-  if (all.size() < 2) {
-    std::fprintf(stderr, "skinwbc hz: %zu message(s) on '%s': no rate\n", all.size(), t.name.c_str());
+  if (total.count() < 2) {
+    std::fprintf(stderr, "skinwbc hz: %zu message(s) on '%s': no rate\n", total.count(), t.name.c_str());
     return 1;
   }
   return 0;

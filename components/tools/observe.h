@@ -76,9 +76,7 @@ const char* default_profile(const std::string& type, bool exclusive);
 struct Endpoint {
   std::string participant;  ///< the participant's name (the component's)
   bool exclusive = false;   ///< EXCLUSIVE ownership
-  int strength = 0;         ///< ownership strength (writers)
   bool transient_local = false;
-  bool reliable = false;
 };
 
 struct TopicInfo {

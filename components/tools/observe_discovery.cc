@@ -203,9 +203,7 @@ void Discovery::on_publisher_discovery(dds::DomainParticipant*, rtps::WriterDisc
   Endpoint e;
   e.participant = prefix;  // resolved to a name in topics()
   e.exclusive = d.m_qos.m_ownership.kind == dds::EXCLUSIVE_OWNERSHIP_QOS;
-  e.strength = static_cast<int>(d.m_qos.m_ownershipStrength.value);
   e.transient_local = d.m_qos.m_durability.kind != dds::VOLATILE_DURABILITY_QOS;
-  e.reliable = d.m_qos.m_reliability.kind == dds::RELIABLE_RELIABILITY_QOS;
   t.writers[guid] = e;
 }
 
@@ -231,7 +229,6 @@ void Discovery::on_subscriber_discovery(dds::DomainParticipant*, rtps::ReaderDis
   e.participant = prefix;
   e.exclusive = d.m_qos.m_ownership.kind == dds::EXCLUSIVE_OWNERSHIP_QOS;
   e.transient_local = d.m_qos.m_durability.kind != dds::VOLATILE_DURABILITY_QOS;
-  e.reliable = d.m_qos.m_reliability.kind == dds::RELIABLE_RELIABILITY_QOS;
   t.readers[guid] = e;
 }
 

@@ -13,6 +13,7 @@
 
 #include "components/runtime/clock.h"
 #include "components/recorder/topic_recorder.h"
+#include "components/runtime/msg_text.h"
 #include "components/runtime/inbox.h"
 #include "components/tools/observe.h"
 
@@ -23,12 +24,6 @@ namespace {
 namespace fs = std::filesystem;
 namespace dds = eprosima::fastdds::dds;
 using runtime::monotonic_ns;
-
-std::int64_t unix_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
-}
 
 // ---------------------------------------------------------------------------
 // record
@@ -117,7 +112,7 @@ int run_record(const RecordOptions& o) {
   recording::RunManifest manifest;
   manifest.graph = target.graph.empty() ? "domain " + std::to_string(target.domain) : target.graph;
   manifest.component = "skinwbc record";
-  manifest.started_unix_ns = unix_ns();
+  manifest.started_unix_ns = runtime::realtime_ns();
   auto summarise = [&] {
     manifest.topics.clear();
     for (const auto& r : recorders) manifest.topics.push_back(r->summary());
@@ -153,7 +148,7 @@ int run_record(const RecordOptions& o) {
   }
   for (auto& r : recorders) r->finish();
   summarise();
-  manifest.stopped_unix_ns = unix_ns();
+  manifest.stopped_unix_ns = runtime::realtime_ns();
   recording::write_manifest(o.dir, manifest);
   print_manifest(manifest, o.dir);
   return 0;

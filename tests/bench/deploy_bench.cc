@@ -48,11 +48,7 @@ std::string edited(const std::string& name, const std::vector<std::array<std::st
     if (c == nullptr) throw std::runtime_error(src + ": no component " + comp);
     launcher::set_param(c, param, value);
   }
-  for (auto* c = root->FirstChildElement("component"); c; c = c->NextSiblingElement("component")) {
-    if (const char* m = launcher::find_param(c, "motion_file")) {
-      if (m[0] != '/') launcher::set_param(c, "motion_file", g_deploy + "/" + m);
-    }
-  }
+  launcher::anchor_relative_paths(root, g_deploy);
   const fs::path dir = fs::temp_directory_path() / ("skinwbc_deploy_bench_" + std::to_string(getpid()));
   fs::create_directories(dir);
   const std::string out = (dir / (tag + ".xml")).string();

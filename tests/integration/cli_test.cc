@@ -329,6 +329,9 @@ TEST(Cli, HelpAndBadArguments) {
   EXPECT_NE(out.find("'status' is not in the recording " + dir.path() + " (it has: joint_state)"), std::string::npos)
       << out;
   // Bad numbers are refused by the parser.
+  // The parser's refusal names the option (a later check would give another message).
   EXPECT_NE(test::run_capture(skinwbc_bin() + " hz joint_state --window -1 --domain " + empty, out), 0) << out;
+  EXPECT_NE(out.find("--window"), std::string::npos) << out;
   EXPECT_NE(test::run_capture(skinwbc_bin() + " echo joint_state --domain 999", out), 0) << out;
+  EXPECT_NE(out.find("--domain"), std::string::npos) << out;
 }

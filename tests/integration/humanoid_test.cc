@@ -51,12 +51,6 @@ tinyxml2::XMLElement* component(tinyxml2::XMLElement* graph, const char* name) {
   return c;
 }
 
-std::string get_param(tinyxml2::XMLElement* c, const std::string& name) {
-  const char* v = launcher::find_param(c, name);
-  if (v == nullptr) ADD_FAILURE() << "no parameter " << name;
-  return v != nullptr ? v : "";
-}
-
 using launcher::set_param;
 
 struct RunSpec {
@@ -79,10 +73,9 @@ std::string graph_xml(const RunSpec& spec, const std::string& out) {
   std::snprintf(dur, sizeof dur, "%g", spec.duration);
   set_param(sim, "duration", dur);
   if (!spec.pushes.empty()) set_param(sim, "pushes", spec.pushes);
-  // The graph file moves to a temporary folder: its motion file is named
-  // from the deploy folder instead.
-  auto* traj = component(g, "trajectory");
-  set_param(traj, "motion_file", kDeploy + "/" + get_param(traj, "motion_file"));
+  // The graph file moves to a temporary folder: its files are named from
+  // the deploy folder instead.
+  launcher::anchor_relative_paths(g, kDeploy);
   set_param(component(g, "wbo"), "expect_forces_readers", "1");
   set_param(sim, "expect_truth_readers", "1");
   std::string topics = "humanoid_truth:HumanoidTruth,contact_forces:ContactForces,balance:BalanceCommand";

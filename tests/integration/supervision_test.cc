@@ -201,24 +201,9 @@ std::string humanoid_graph(double duration) {
   // physical, so it waits longer than a restarted optimizer takes to join
   // (measured below, ~1-2 s on this loaded machine) before damping.
   launcher::set_param(sim, "lockstep_wait_timeout", "10");
-  auto* traj = component(g, "trajectory");
-  launcher::set_param(traj, "motion_file", kDeploy + "/" + launcher::find_param(traj, "motion_file"));
+  launcher::anchor_relative_paths(g, kDeploy);
   auto* wbo = component(g, "wbo");
   launcher::set_param(wbo, "expect_forces_readers", "1");
-  // The sim's state, for the optimizer's hold while the dynamics are gone.
-  if (launcher::find_component(g, "wbo")->FirstChildElement("input") != nullptr) {
-    bool wired = false;
-    for (auto* in = wbo->FirstChildElement("input"); in != nullptr; in = in->NextSiblingElement("input")) {
-      wired = wired || std::string(in->Attribute("topic")) == "joint_state";
-    }
-    if (!wired) {
-      auto* in = doc.NewElement("input");
-      in->SetAttribute("topic", "joint_state");
-      in->SetAttribute("type", "JointState");
-      in->SetAttribute("optional", "true");
-      wbo->InsertFirstChild(in);
-    }
-  }
   for (const char* name : {"trajectory", "humanoid_id", "balance", "wbo"}) {
     component(g, name)->SetAttribute("restart", "always");
   }
@@ -545,12 +530,16 @@ TEST(Supervision, PeerHealthIsTransitive) {
   h.apply(event(EventKind::kStopped, "id_model"));
   EXPECT_FALSE(h.update());
   EXPECT_TRUE(h.live(id));
+  // Names that are not instances of id_model change nothing while
+  // id_model~1 keeps the input live.
+  h.apply(event(EventKind::kDied, "id_model~"));
+  h.apply(event(EventKind::kDied, "id_model~1x"));
+  h.apply(event(EventKind::kDied, "id_model_b"));
+  EXPECT_FALSE(h.update());
+  EXPECT_TRUE(h.live(id));
   h.apply(event(EventKind::kDied, "id_model~1"));
   EXPECT_TRUE(h.update());
   EXPECT_FALSE(h.live(id));
-  h.apply(event(EventKind::kDied, "id_model~x"));  // not an instance of id_model
-  h.apply(event(EventKind::kActive, "id_model_b"));
-  EXPECT_FALSE(h.update());
   // Staleness (real time).
   runtime::PeerHealth rt(graph, "wbo", nullptr);
   const int rcm = rt.watch("tau_cm", 5);

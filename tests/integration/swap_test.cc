@@ -65,6 +65,13 @@ struct GraphEdit {
   std::vector<std::pair<std::string, std::string>> record;  // topic, type
 };
 
+GraphEdit edit(std::string base, std::vector<std::tuple<std::string, std::string, std::string>> params) {
+  GraphEdit e;
+  e.base = std::move(base);
+  e.params = std::move(params);
+  return e;
+}
+
 std::string write_graph(const test::TempDir& dir, const std::string& name, const GraphEdit& e) {
   tinyxml2::XMLDocument doc;
   EXPECT_EQ(doc.LoadFile(e.base.c_str()), tinyxml2::XML_SUCCESS) << e.base;
@@ -77,12 +84,7 @@ std::string write_graph(const test::TempDir& dir, const std::string& name, const
   for (const auto& [comp, param] : e.unset_params) launcher::remove_param(launcher::find_component(root, comp), param);
   for (const auto& [comp, topic] : e.unread) launcher::remove_input(launcher::find_component(root, comp), topic);
   for (const auto& d : e.drop) launcher::drop_component(root, d);
-  // The motion files are named relative to the graph's folder.
-  for (auto* c = root->FirstChildElement("component"); c; c = c->NextSiblingElement("component")) {
-    if (const char* m = launcher::find_param(c, "motion_file")) {
-      if (m[0] != '/') launcher::set_param(c, "motion_file", std::string(SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS) + "/" + m);
-    }
-  }
+  launcher::anchor_relative_paths(root, SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS);
   if (!e.record_dir.empty()) {
     std::string topics;
     for (const auto& [topic, type] : e.record) topics += (topics.empty() ? "" : ",") + topic + ":" + type;
@@ -268,7 +270,7 @@ void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& 
 
 TEST(LiveSwap, BalancePolePlacementToLqrInLockStep) {
   test::TempDir dir;
-  GraphEdit base{deploy("humanoid_stand.xml"), {{"sim", "duration", "6"}}, {}};
+  GraphEdit base = edit(deploy("humanoid_stand.xml"), {{"sim", "duration", "6"}});
   GraphEdit lqr = base;
   lqr.params.emplace_back("balance", "design", "lqr");
   const RunRecord inc = run_graph(write_graph(dir, "pole", base), kDomainHumanoid, dir);
@@ -325,7 +327,7 @@ class ArmSwap : public ::testing::Test {
   static std::string model(const std::string& name) { return dir_->path() + "/" + name; }
   /// The base graph of every arm run: deploy/arm_calandra.xml, 5 s, the old contact model.
   static GraphEdit arm() {
-    GraphEdit e{deploy("arm_calandra.xml"), {{"sim", "duration", "5"}}, {}};
+    GraphEdit e = edit(deploy("arm_calandra.xml"), {{"sim", "duration", "5"}});
     if (dir_ != nullptr) e.params.emplace_back("expert0", "model", model("old.gp"));
     return e;
   }
@@ -387,7 +389,7 @@ TEST_F(ArmSwap, ContactModelOldToRetrainedInLockStep) {
 // against the retire cycle, with an unsigned underflow, and sent 1e16 N m).
 TEST(LiveSwap, ChainedSwapsOfOneSlot) {
   test::TempDir dir;
-  GraphEdit e{deploy("arm_pd_id.xml"), {{"sim", "duration", "4"}}, {}};
+  GraphEdit e = edit(deploy("arm_pd_id.xml"), {{"sim", "duration", "4"}});
   const std::string graph = write_graph(dir, "chain", e);
   struct CleanShm {
     ~CleanShm() { launcher::clean_stale_shm(); }
@@ -455,7 +457,7 @@ TEST(LiveSwap, ChainedSwapsOfOneSlot) {
 // run's own steps away from it.
 TEST(LiveSwap, IdModelInRealTime) {
   test::TempDir dir;
-  GraphEdit rt{deploy("arm_pd_id.xml"),
+  GraphEdit rt = edit(deploy("arm_pd_id.xml"),
                {{"sim", "mode", "realtime"},
                 {"sim", "duration", "6"},
                 {"sim", "dt", "0.002"},
@@ -468,8 +470,7 @@ TEST(LiveSwap, IdModelInRealTime) {
                 {"id_model", "cpus", "1"},
                 {"wbo", "sync", "latest"},
                 {"wbo", "rt_priority", "55"},
-                {"wbo", "cpus", "1"}},
-               {}};
+                {"wbo", "cpus", "1"}});
   launcher::SwapRequest req;
   req.target = "id_model";
   req.set = {{"mass_scale", "1.0"}};

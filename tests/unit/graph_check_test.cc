@@ -404,8 +404,9 @@ TEST(Wiring, UndeclaredTopicsAreRefusedAndSlotTopicsExclusive) {
   EXPECT_EQ(c.profile, runtime::qos::kControlExclusive);
   c = any("tau_id", "JointTorques", PortDirection::kRead, runtime::qos::kControl);
   EXPECT_EQ(c.profile, runtime::qos::kControlExclusive);
-  // The shadow of a slot may read its own output, to compare.
-  c = id("tau_id", "JointTorques", PortDirection::kRead, runtime::qos::kControlExclusive);
+  // The shadow of a slot may read its own output, to compare (as
+  // runtime::SlotOutput asks: kControl, made exclusive by the policy).
+  c = id("tau_id", "JointTorques", PortDirection::kRead, runtime::qos::kControl);
   EXPECT_EQ(c.profile, runtime::qos::kControlExclusive);
   // Other topics and profiles are left alone.
   c = wbo("joint_state", "JointState", PortDirection::kWrite, runtime::qos::kControl);
