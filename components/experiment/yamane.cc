@@ -79,6 +79,7 @@ Recorded run_graph(const YamaneOptions& o, const Run& run) {
   if (!run.pushes.empty()) put(sim, "pushes", run.pushes);
   put(sim, "expect_truth_readers", "1");
   launcher::anchor_relative_paths(g, o.deploy_dir);
+  auto* traj = find_component(g, "trajectory");
   auto* wbo = find_component(g, "wbo");
   put(wbo, "expect_forces_readers", "1");
   if (!run.solver.empty()) put(wbo, "solver", run.solver);
