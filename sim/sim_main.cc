@@ -600,7 +600,11 @@ void run_loop(runtime::Node& node, Io& io, const LoopConfig& lc,
       if (started) {
         advance(-1);
       } else {
+        // Until the first command, cycle 0 again, its sensor samples too:
+        // a reader matched after their first write (an expert behind the
+        // F/T reader) would otherwise wait for them forever.
         io.resend();
+        io.resend_sensors();
         node.tick();
       }
       next_tick += dt_ns;
