@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -25,6 +26,11 @@ TempDir::TempDir() {
 }
 
 TempDir::~TempDir() {
+  // SKINWBC_TEST_KEEP_TMP=1 keeps the folder (graphs, logs, recordings) to look at a failure.
+  if (const char* keep = std::getenv("SKINWBC_TEST_KEEP_TMP"); keep != nullptr && std::string(keep) == "1") {
+    std::fprintf(stderr, "kept %s\n", path_.c_str());
+    return;
+  }
   std::error_code ec;
   fs::remove_all(path_, ec);
 }
