@@ -51,10 +51,9 @@ int instance_of(const std::array<std::uint8_t, N>& a, const std::string& b) {
 
 }  // namespace
 
-PeerHealth::PeerHealth(Node& node) : PeerHealth(node.graph(), node.name(), &node.participant()) {}
+PeerHealth::PeerHealth(Node& node) : PeerHealth(node.graph(), &node.participant()) {}
 
-PeerHealth::PeerHealth(const GraphSpec& graph, const std::string& self, Participant* participant) {
-  (void)self;
+PeerHealth::PeerHealth(const GraphSpec& graph, Participant* participant) : graph_(&graph) {
   components_.reserve(graph.components.size());
   for (const auto& c : graph.components) {
     Component comp;
@@ -95,18 +94,46 @@ int PeerHealth::watch(const std::string& topic, std::uint64_t stale_cycles) {
   const int t = topic_index(topic, false);
   in.topic_index = t >= 0 && !topics_[static_cast<std::size_t>(t)].producers.empty() ? t : -1;
   in.stale_cycles = stale_cycles;
+  return add(std::move(in));
+}
+
+int PeerHealth::watch_keyed(const std::string& topic, const std::string& param, const std::string& value,
+                            const std::string& absent, std::uint64_t stale_cycles) {
+  Input in;
+  in.topic = topic;
+  in.keyed = true;
+  in.stale_cycles = stale_cycles;
+  const int t = topic_index(topic, false);
+  if (t >= 0) {
+    for (int p : topics_[static_cast<std::size_t>(t)].producers) {
+      const auto& spec = graph_->components[static_cast<std::size_t>(p)];
+      std::string v = absent;
+      for (const auto& e : spec.params) {
+        if (e.name == param) v = e.value;
+      }
+      if (v == value) in.producers.push_back(p);
+    }
+  }
+  return add(std::move(in));  // no such producer in the graph: it comes from outside, live
+}
+
+int PeerHealth::add(Input in) {
   inputs_.push_back(std::move(in));
+  before_.resize(inputs_.size());
   recompute();
   return static_cast<int>(inputs_.size() - 1);
 }
 
-bool PeerHealth::topic_live(int t) const {
-  const auto& producers = topics_[static_cast<std::size_t>(t)].producers;
-  if (producers.empty()) return true;  // from outside the graph
+bool PeerHealth::any_live(const std::vector<int>& producers) const {
   for (int p : producers) {
     if (components_[static_cast<std::size_t>(p)].live) return true;
   }
   return false;
+}
+
+bool PeerHealth::topic_live(int t) const {
+  const auto& producers = topics_[static_cast<std::size_t>(t)].producers;
+  return producers.empty() || any_live(producers);  // none: from outside the graph
 }
 
 void PeerHealth::recompute() {
@@ -127,7 +154,8 @@ void PeerHealth::recompute() {
     }
   }
   for (auto& in : inputs_) {
-    const bool now = in.topic_index < 0 || topic_live(in.topic_index);
+    const bool now = in.keyed ? in.producers.empty() || any_live(in.producers)
+                              : in.topic_index < 0 || topic_live(in.topic_index);
     in.producers_live = now;
     in.live = now;
   }
@@ -165,12 +193,10 @@ bool PeerHealth::update() {
     while (events_->take(sample_)) apply(sample_);
   }
   if (!dirty_) return false;
-  bool before[64];
-  const std::size_t n = std::min<std::size_t>(inputs_.size(), 64);
-  for (std::size_t i = 0; i < n; ++i) before[i] = inputs_[i].live;
+  for (std::size_t i = 0; i < inputs_.size(); ++i) before_[i] = inputs_[i].live;
   recompute();
-  for (std::size_t i = 0; i < n; ++i) {
-    if (before[i] != inputs_[i].live) return true;
+  for (std::size_t i = 0; i < inputs_.size(); ++i) {
+    if ((before_[i] != 0) != inputs_[i].live) return true;
   }
   return false;
 }

@@ -64,12 +64,20 @@ class PeerHealth {
   explicit PeerHealth(Node& node);
   /// The same from parts (unit tests): `participant` may be null (no
   /// reader; feed events with apply()).
-  PeerHealth(const GraphSpec& graph, const std::string& self, Participant* participant);
+  PeerHealth(const GraphSpec& graph, Participant* participant);
 
   /// Declare one of this component's input topics (set-up only). Returns
   /// the index the other calls take. `stale_cycles` > 0: in real-time mode
   /// a sample older than that many cycles is stale.
   int watch(const std::string& topic, std::uint64_t stale_cycles = 0);
+  /// The same for the samples of one producer of a topic several write,
+  /// told apart by a key (ContactTorque's expert_id): the producers are the
+  /// components of the graph writing `topic` whose parameter `param` is
+  /// `value` (`absent` is what a component without it counts as, its
+  /// default). Liveness and staleness are then that producer's alone: one
+  /// dead expert of several is noticed although the topic stays live.
+  int watch_keyed(const std::string& topic, const std::string& param, const std::string& value,
+                  const std::string& absent, std::uint64_t stale_cycles = 0);
 
   /// The event reader, to attach to the loop's InputWait so an event wakes
   /// the loop (nullptr when built without a participant).
@@ -112,6 +120,8 @@ class PeerHealth {
   struct Input {
     std::string topic;
     int topic_index = -1;             // -1: no producer in the graph
+    bool keyed = false;               // watch_keyed: only `producers` count
+    std::vector<int> producers;       // component indices (keyed)
     std::uint64_t stale_cycles = 0;
     bool live = true;                 // producers live, and not awaiting
     bool producers_live = true;
@@ -121,10 +131,14 @@ class PeerHealth {
   int topic_index(const std::string& name, bool create);
   void recompute();
   bool topic_live(int t) const;
+  bool any_live(const std::vector<int>& producers) const;
+  int add(Input in);
 
+  const GraphSpec* graph_ = nullptr;  // for watch_keyed (set-up only)
   std::vector<Component> components_;
   std::vector<Topic> topics_;
   std::vector<Input> inputs_;
+  std::vector<char> before_;          // update()'s copy of the liveness, one per input
   std::unique_ptr<Reader<msg::GraphEvent>> events_;
   msg::GraphEvent sample_{};
   std::uint64_t events_seen_ = 0;

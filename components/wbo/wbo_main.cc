@@ -135,7 +135,13 @@ int main(int argc, char** argv) {
     const std::uint64_t stale = lockstep ? 0 : stale_cycles;
     const int h_ref = health.watch(ref_topic, stale);
     const int h_id = health.watch(id_topic, stale);
-    const int h_cm = health.watch(cm_topic, stale);
+    // One watch per expert: with several experts on tau_cm the topic stays
+    // live while one of them is dead, and its last torque must not be
+    // used on as if fresh.
+    std::array<int, kMaxExperts> h_cm{};
+    for (std::size_t e = 0; e < n_experts; ++e) {
+      h_cm[e] = health.watch_keyed(cm_topic, "expert_id", std::to_string(e), "0", stale);
+    }
     const control::JointPd pd(kp, kd);
     control::TrackingStats stats(n);
 
@@ -194,7 +200,7 @@ int main(int argc, char** argv) {
         while (cm_in->take(cm_sample)) {
           if (cm_sample.expert_id() < n_experts) {
             cms[cm_sample.expert_id()].store(cm_sample);
-            health.saw(h_cm, cm_sample.cycle());
+            health.saw(h_cm[cm_sample.expert_id()], cm_sample.cycle());
           } else {
             node.count_rejected();  // an expert this optimizer was not told about
           }
@@ -234,8 +240,8 @@ int main(int argc, char** argv) {
       bool cm_missing = false;
       for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
         cm[e] = cms[e].match(k, lockstep);
-        if (cm[e] != nullptr && health.fresh(h_cm, k)) continue;
-        if (cm[e] == nullptr && health.live(h_cm)) {
+        if (cm[e] != nullptr && health.fresh(h_cm[e], k)) continue;
+        if (cm[e] == nullptr && health.live(h_cm[e])) {
           cm_missing = true;
         } else {
           cm[e] = nullptr;  // PD+ID for this cycle

@@ -11,12 +11,17 @@
 //                              (kDied), its consumer degrades, it restarts
 //                              and its new instance serves; the sim reaches
 //                              its duration and the pelvis stays up
-//   ArmContactModelAndIdKills  the Calandra arm graph (a GP contact model
-//                              trained here): kill -9 of the GP expert ->
-//                              the optimizer runs PD+ID until it is back,
-//                              then tau_CM again; the same for the ID model
-//                              (PD only meanwhile)
+//   ArmSurvivesEachKill        the Calandra arm graph with two GP experts on
+//                              one tau_cm topic, restart="on-failure" on
+//                              every non-sim component; each of the eight
+//                              killed in turn: the optimizer holds the
+//                              reference, runs PD, or PD+ID (without one
+//                              expert's term, or both) until it is back;
+//                              the optimizer's own kill freezes the
+//                              lock-step sim without tripping its watchdog
 //   PeerHealthIsTransitive     the liveness rules on a graph spec, no DDS
+//   PeerHealthTellsApartTheWritersOfOneTopic
+//                              the same per expert_id on a shared topic
 //
 // The times printed (kill -> kDied, -> restarted instance active, degraded
 // cycles) are the figures of docs/SUPERVISION.md.
@@ -347,6 +352,9 @@ TEST(Supervision, HumanoidSurvivesEachKill) {
 // --------------------------------------------------------------------------
 // The arm, mixture of contacts
 
+const char* const kArmKilled[] = {"trajectory", "skin_reader", "ft_reader", "gating",
+                                  "expert0",    "expert1",     "id_model",  "wbo"};
+
 gp::GpModel small_contact_model() {
   // A smooth, small correction on [q, F] (7 inputs, 4 joint torques): the
   // test is about who computes tau_CM, not how well.
@@ -364,6 +372,9 @@ gp::GpModel small_contact_model() {
   return gp::GpModel::train(X, Y, opt);
 }
 
+// The shipped arm graph with two contact experts on one tau_cm topic (both
+// watching the skin, expert_id 0 and 1), every non-sim component restarted
+// on failure.
 std::string arm_graph(double duration, const std::string& model) {
   tinyxml2::XMLDocument doc;
   EXPECT_EQ(doc.LoadFile((kDeploy + "/arm_calandra.xml").c_str()), tinyxml2::XML_SUCCESS);
@@ -371,9 +382,29 @@ std::string arm_graph(double duration, const std::string& model) {
   auto* sim = component(g, "sim");
   launcher::set_param(sim, "duration", std::to_string(duration));
   launcher::set_param(sim, "lockstep_wait_timeout", "10");
-  launcher::set_param(component(g, "expert0"), "model", model);
-  launcher::set_param(component(g, "wbo"), "expect_terms_readers", "1");
-  for (const char* name : {"expert0", "id_model"}) {
+  launcher::set_param(sim, "expect_readers", "5");  // trajectory, wbo, id_model, two experts
+  auto* e0 = component(g, "expert0");
+  launcher::set_param(e0, "model", model);
+  // Two writers of tau_cm, told apart by expert_id (the key).
+  for (auto* o = e0->FirstChildElement("output"); o != nullptr; o = o->NextSiblingElement("output")) {
+    if (std::string(o->Attribute("topic")) == "tau_cm") o->SetAttribute("shared", "true");
+  }
+  auto* e1 = e0->DeepClone(&doc)->ToElement();
+  e1->SetAttribute("name", "expert1");
+  e1->SetAttribute("slot", "expert1");
+  launcher::set_param(e1, "expert_id", "1");
+  g->InsertAfterChild(e0, e1);
+  auto* gating = component(g, "gating");
+  launcher::set_param(gating, "n_experts", "2");
+  launcher::set_param(gating, "expert_region", "0 0");
+  launcher::set_param(gating, "on_threshold", "1.0 1.0");
+  launcher::set_param(gating, "off_threshold", "0.5 0.5");
+  launcher::set_param(gating, "expect_readers", "2");
+  launcher::set_param(component(g, "ft_reader"), "expect_readers", "3");  // gating, two experts
+  auto* wbo = component(g, "wbo");
+  launcher::set_param(wbo, "expect_terms_readers", "1");
+  launcher::set_param(wbo, "n_experts", "2");
+  for (const char* name : kArmKilled) {
     component(g, name)->SetAttribute("restart", "on-failure");
     drop_slot(component(g, name));
   }
@@ -382,16 +413,24 @@ std::string arm_graph(double duration, const std::string& model) {
   return pr.CStr();
 }
 
-TEST(Supervision, ArmContactModelAndIdKills) {
+// Each non-sim component of the mixture-of-contacts graph killed in turn,
+// in lock-step: the optimizer degrades while a producer it depends on is
+// dead (no reference: the last one held; no tau_ID: PD; no tau_CM from an
+// expert, or from both through the gating or a sensor reader: PD+ID),
+// the restarted instance rejoins, and the loop runs to its end. Killing the
+// optimizer itself freezes the lock-step sim until it is back (nothing
+// degrades; the sim's watchdog must not trip). The second expert's kill is
+// the case of a topic with several writers: tau_cm stays live through
+// expert0, and only expert1's term may go.
+TEST(Supervision, ArmSurvivesEachKill) {
   setenv("SKINWBC_DDS_TRANSPORT", "udp", 1);  // as above
   struct Unset {
     ~Unset() { unsetenv("SKINWBC_DDS_TRANSPORT"); }
   } unset;
   test::TempDir dir;
-  const std::string model = dir.path() + "/expert0.gp";
+  const std::string model = dir.path() + "/expert.gp";
   gp::save_model(small_contact_model(), model);
-  const double dt = 0.001, duration = 3.0;
-  const std::vector<std::pair<std::string, double>> plan = {{"expert0", 0.8}, {"id_model", 1.8}};
+  const double dt = 0.001, spacing = 0.3, duration = 8.0;
   Supervised s(dir.write("arm.xml", arm_graph(duration, model)), 111, dir.path());
   auto& r = s.runner();
   runtime::Reader<msg::ControlTerms> terms(r.participant(), "control_terms", runtime::qos::kControl);
@@ -399,13 +438,13 @@ TEST(Supervision, ArmContactModelAndIdKills) {
   r.wait_active(std::chrono::seconds(90));
 
   // Per window (before the first kill, after each kill): degraded cycles,
-  // and the cycles without tau_ID / with tau_CM from the expert.
+  // and the cycles without tau_ID.
   struct Window {
     std::uint64_t cycles = 0, degraded = 0, no_id = 0;
   };
   std::vector<Window> windows(1);
   std::uint64_t last_cycle = 0, degraded_after_recovery = 0;
-  bool counting_recovery = false;
+  bool counting_recovery = false, damped = false;
   msg::ControlTerms ct{};
   auto drain = [&] {
     while (terms.take(ct)) {
@@ -419,10 +458,13 @@ TEST(Supervision, ArmContactModelAndIdKills) {
       if (id_zero) ++w.no_id;
       last_cycle = ct.cycle();
     }
+    if (const auto* st = r.status("sim")) damped = damped || (st->flags() & runtime::status_flags::kDamping) != 0;
   };
   std::vector<KillResult> results;
   std::string why;
-  for (const auto& [who, at] : plan) {
+  double at = 0.5;
+  for (const char* who : kArmKilled) {
+    ASSERT_LT(at + 0.5, duration) << "the run is too short for the kills";
     const auto cycle = static_cast<std::uint64_t>(std::llround(at / dt));
     ASSERT_TRUE(r.wait_until(
         [&](const launcher::StatusMap& st) {
@@ -435,27 +477,40 @@ TEST(Supervision, ArmContactModelAndIdKills) {
     counting_recovery = false;
     windows.emplace_back();
     results.push_back(kill_and_recover(s, who, drain, 100));
+    // From here the restarted instance serves: no more degraded cycles
+    // once what it missed has passed. Its first cycles may still be
+    // degraded (a reader restarted mid-run has missed the cycles in
+    // between; the consumers downstream catch up within a few cycles).
+    const std::uint64_t settle = last_cycle + 50;
+    ASSERT_TRUE(r.wait_until([&](const launcher::StatusMap&) { drain(); return last_cycle >= settle; },
+                             std::chrono::seconds(60), &why))
+        << why;
     results.back().degraded = windows.back().degraded;
-    // From here the restarted instance serves: no more degraded cycles.
     counting_recovery = true;
     // Let it serve 0.2 s more, so "back" is seen over a stretch, not a cycle.
     const std::uint64_t until = last_cycle + 200;
     ASSERT_TRUE(r.wait_until([&](const launcher::StatusMap&) { drain(); return last_cycle >= until; },
                              std::chrono::seconds(60), &why))
         << why;
+    if (const auto* st = r.status("sim")) at = st->sim_time() + spacing;
   }
+  msg::ComponentStatus sim{};
   EXPECT_TRUE(r.wait_until(
       [&](const launcher::StatusMap& st) {
         drain();
         auto it = st.find("sim");
-        return it != st.end() && static_cast<LifecycleState>(it->second.state()) == LifecycleState::kFinished;
+        if (it == st.end()) return false;
+        sim = it->second;
+        return static_cast<LifecycleState>(it->second.state()) == LifecycleState::kFinished;
       },
       std::chrono::seconds(120), &why))
       << why;
   print(results);
-  std::printf("windows: before kills %llu cycles, %llu degraded; degraded after each restarted instance served: %llu\n",
+  std::printf("windows: before kills %llu cycles, %llu degraded; degraded after each restarted instance served: %llu; "
+              "sim at %llu cycles, damped: %s\n",
               static_cast<unsigned long long>(windows[0].cycles), static_cast<unsigned long long>(windows[0].degraded),
-              static_cast<unsigned long long>(degraded_after_recovery));
+              static_cast<unsigned long long>(degraded_after_recovery), static_cast<unsigned long long>(sim.cycle()),
+              damped ? "yes" : "no");
   for (const auto& e : r.events()) {
     if (e.kind == EventKind::kStarted || e.kind == EventKind::kActive) continue;
     std::printf("  event %-16s %-12s pid %6d detail %4ld cycle %6llu  %s\n", launcher::to_string(e.kind),
@@ -463,14 +518,26 @@ TEST(Supervision, ArmContactModelAndIdKills) {
                 static_cast<unsigned long long>(e.cycle), e.text.c_str());
   }
   EXPECT_EQ(windows[0].degraded, 0u) << "nothing degrades while every producer lives";
-  ASSERT_EQ(results.size(), 2u);
-  EXPECT_TRUE(results[0].ok && results[1].ok);
-  EXPECT_GT(results[0].degraded, 0u) << "no tau_CM: PD+ID cycles";
-  EXPECT_GT(results[1].degraded, 0u) << "no tau_ID: PD cycles";
-  EXPECT_GT(windows[2].no_id, 0u) << "PD only while the ID model was dead";
-  EXPECT_EQ(degraded_after_recovery, 0u) << "tau_CM and tau_ID back after the restarts";
-  EXPECT_EQ(r.restarts("expert0"), 1);
-  EXPECT_EQ(r.restarts("id_model"), 1);
+  ASSERT_EQ(results.size(), std::size(kArmKilled));
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const auto& k = results[i];
+    EXPECT_TRUE(k.ok) << k.who;
+    EXPECT_GE(k.to_died_ms, 0.0) << k.who << ": no kDied";
+    EXPECT_LT(k.to_died_ms, 200.0) << k.who;
+    EXPECT_GE(k.to_restarted_ms, k.to_died_ms) << k.who;
+    EXPECT_EQ(r.restarts(k.who), 1) << k.who;
+    if (k.who == "wbo") {
+      EXPECT_EQ(k.degraded, 0u) << "a restarted optimizer serves normally";
+    } else {
+      EXPECT_GT(k.degraded, 0u) << k.who << ": the optimizer served without what it gives";
+    }
+    if (k.who == "id_model") {
+      EXPECT_GT(windows[i + 1].no_id, 0u) << "PD only while the ID model was dead";
+    }
+  }
+  EXPECT_EQ(degraded_after_recovery, 0u) << "every term back after the restarts";
+  EXPECT_EQ(sim.cycle(), static_cast<std::uint64_t>(std::llround(duration / dt))) << "the loop ran to its end";
+  EXPECT_FALSE(damped) << "the sim's watchdog tripped";
   EXPECT_TRUE(r.fatal_exits().empty());
 }
 
@@ -487,7 +554,7 @@ msg::GraphEvent event(EventKind kind, const std::string& who) {
 TEST(Supervision, PeerHealthIsTransitive) {
   // The shipped arm graph's wiring: wbo <- tau_cm <- expert0 <- experts <- gating.
   const auto graph = runtime::load_graph(kDeploy + "/arm_calandra.xml");
-  runtime::PeerHealth h(graph, "wbo", nullptr);
+  runtime::PeerHealth h(graph, nullptr);
   const int cm = h.watch("tau_cm"), id = h.watch("tau_id"), ref = h.watch("reference");
   const int outside = h.watch("no_such_topic");
   EXPECT_TRUE(h.live(cm) && h.live(id) && h.live(ref) && h.live(outside)) << "alive until told otherwise";
@@ -541,12 +608,44 @@ TEST(Supervision, PeerHealthIsTransitive) {
   EXPECT_TRUE(h.update());
   EXPECT_FALSE(h.live(id));
   // Staleness (real time).
-  runtime::PeerHealth rt(graph, "wbo", nullptr);
+  runtime::PeerHealth rt(graph, nullptr);
   const int rcm = rt.watch("tau_cm", 5);
   EXPECT_TRUE(rt.fresh(rcm, 100)) << "nothing seen yet";
   rt.saw(rcm, 100);
   EXPECT_TRUE(rt.usable(rcm, 105));
   EXPECT_FALSE(rt.usable(rcm, 106));
+}
+
+TEST(Supervision, PeerHealthTellsApartTheWritersOfOneTopic) {
+  // Two experts on tau_cm (arm_graph above): the topic stays live while one
+  // is dead, each expert's input does not.
+  test::TempDir dir;
+  const auto graph = runtime::load_graph(dir.write("arm.xml", arm_graph(1.0, dir.path() + "/none.gp")));
+  runtime::PeerHealth h(graph, nullptr);
+  const int any = h.watch("tau_cm", 5);
+  const int e0 = h.watch_keyed("tau_cm", "expert_id", "0", "0", 5);
+  const int e1 = h.watch_keyed("tau_cm", "expert_id", "1", "0", 5);
+  const int e2 = h.watch_keyed("tau_cm", "expert_id", "2", "0", 5);
+  h.apply(event(EventKind::kDied, "expert1"));
+  EXPECT_TRUE(h.update());
+  EXPECT_TRUE(h.live(any)) << "expert0 still writes tau_cm";
+  EXPECT_TRUE(h.live(e0));
+  EXPECT_FALSE(h.live(e1)) << "expert1's own input is dead";
+  EXPECT_TRUE(h.live(e2)) << "no such expert in the graph: from outside, live";
+  h.apply(event(EventKind::kRestarted, "expert1"));
+  h.apply(event(EventKind::kActive, "expert1"));
+  h.update();
+  EXPECT_TRUE(h.live(e1));
+  // Staleness is per writer too: expert0's samples do not refresh expert1.
+  h.saw(e0, 100);
+  h.saw(e1, 90);
+  EXPECT_TRUE(h.fresh(e0, 105));
+  EXPECT_FALSE(h.fresh(e1, 105)) << "expert1's newest is 15 cycles old";
+  // Transitive through each: a dead gating kills both.
+  h.apply(event(EventKind::kDied, "gating"));
+  h.update();
+  EXPECT_FALSE(h.live(e0));
+  EXPECT_FALSE(h.live(e1));
 }
 
 }  // namespace
