@@ -429,10 +429,15 @@ void Supervisor::advance_swap() {
       const auto ahead = static_cast<std::uint64_t>(
           std::max(20.0, std::ceil(rate * st.req.margin_s)));
       st.takeover_cycle = loop_cycle() + ahead;
+      // The replacement checks the tolerance up to D, then confirms: the
+      // orders and the confirmation have the other half of the margin.
+      st.decide_cycle = loop_cycle() + ahead / 2;
       msg::SwapCommand cmd{};
       cmd.cycle(loop_cycle());
       cmd.stamp_ns(runtime::realtime_ns());
       cmd.takeover_cycle(st.takeover_cycle);
+      cmd.decide_cycle(st.decide_cycle);
+      cmd.tolerance(st.req.tolerance);
       set_text(cmd.slot(), runner_->graph().component(st.req.target).slot);
       cmd.order(++orders_);
       cmd.action(runtime::kSwapTakeOver);
@@ -445,12 +450,20 @@ void Supervisor::advance_swap() {
       runner_->emit(EventKind::kSwapTakeover, st.replacement, runner_->pid(st.replacement),
                     static_cast<long>(st.takeover_cycle),
                     "takes over from '" + st.req.target + "' at cycle " + std::to_string(st.takeover_cycle) +
-                        " (" + std::to_string(ahead) + " cycles ahead at " + fmt(rate, 4) + " Hz)");
+                        " (" + std::to_string(ahead) + " cycles ahead at " + fmt(rate, 4) +
+                        " Hz), if within tolerance up to cycle " + std::to_string(st.decide_cycle));
       st.phase = SwapState::Phase::kTakeover;
       st.phase_since = now;
       return;
     }
     case SwapState::Phase::kTakeover: {
+      if (mine && mine->swap_role() == static_cast<unsigned>(runtime::SwapRole::kAborted)) {
+        // It never confirmed, so the incumbent never stopped commanding.
+        finish_swap(false, "in shadow its output differed from the incumbent's by up to " +
+                               fmt(mine->shadow_diff_max()) + " (tolerance " + fmt(st.req.tolerance) +
+                               ") before its decide cycle " + std::to_string(st.decide_cycle));
+        return;
+      }
       const bool live = mine && mine->swap_role() == static_cast<unsigned>(runtime::SwapRole::kLive);
       const bool retired = theirs == nullptr || !runner_->running(st.req.target) ||
                            theirs->swap_role() == static_cast<unsigned>(runtime::SwapRole::kRetired);

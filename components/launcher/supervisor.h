@@ -27,7 +27,11 @@
 ///      stopped commanding.
 ///   3. takeover: cycle K = the loop's newest cycle + `margin` seconds of
 ///      cycles (at the rate the loop is observed to run; at least 20);
-///      "take over at K" to the replacement, "retire at K" to X.
+///      "take over at K" to the replacement, "retire at K" to X. The
+///      replacement goes on checking the tolerance up to the decide cycle D
+///      half way to K: over it, it aborts (never writes; X, never
+///      confirmed, keeps commanding) and is stopped; at D it confirms, and X
+///      retires at K only once it holds the confirmation;
 ///   4. from K the replacement fades out the offset between the two
 ///      outputs over `blend` cycles (bumpless transfer);
 ///   5. once the replacement reports live and X retired, X is stopped.
@@ -122,6 +126,7 @@ class Supervisor {
     std::chrono::steady_clock::time_point begun;
     enum class Phase { kShadow, kTakeover, kRetiring } phase = Phase::kShadow;
     std::uint64_t takeover_cycle = 0;
+    std::uint64_t decide_cycle = 0;
     std::chrono::steady_clock::time_point phase_since;
   };
   void publish(const Event& e);

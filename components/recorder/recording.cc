@@ -422,6 +422,8 @@ TypeLayout build(TypeTag<msg::SwapCommand>) {
   LayoutBuilder<msg::SwapCommand> b("SwapCommand");
   SKREC_HEAD();
   SKREC_FIELD(takeover_cycle);
+  SKREC_FIELD(decide_cycle);
+  SKREC_FIELD(tolerance);
   SKREC_FIELD(order);
   SKREC_FIELD(action);
   SKREC_TEXT(target);

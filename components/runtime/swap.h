@@ -17,18 +17,26 @@
 ///  2. the supervisor picks a takeover cycle K ahead of the loop and sends
 ///     a SwapCommand "take over at K" to the replacement and "retire at K"
 ///     to the incumbent (topic "swap", transient local, so a late reader
-///     still gets it);
-///  3. from cycle K on the replacement writes and the incumbent does not:
-///     every cycle has exactly one output, the switch falls on a cycle
-///     boundary, and it does not depend on when DDS delivers the orders as
-///     long as both hold them before K. Should the incumbent still write K
-///     (its order late), the replacement's greater strength makes readers
-///     take the replacement's sample once it arrives;
-///  4. for `swap_blend` cycles from K the replacement adds the offset the
+///     still gets it). The take-over order carries a decide cycle D, half
+///     way from the order to K, and the tolerance;
+///  3. the replacement keeps comparing. Should its difference exceed the
+///     tolerance at any cycle up to D, it aborts (role `aborted`): it never
+///     writes, and the incumbent, never confirmed, keeps commanding. At D
+///     it instead confirms (action 3, by slot and K): it commands from K;
+///  4. from cycle K on the replacement writes and the incumbent, holding
+///     the confirmation, does not: every cycle has exactly one output, the
+///     switch falls on a cycle boundary, and it does not depend on when DDS
+///     delivers the orders as long as they arrive in the D..K cycles.
+///     There is never a cycle without an output: the incumbent stops only
+///     once confirmed, the replacement writes every cycle from the one it
+///     confirmed at (if that is past K) on. A late confirmation makes both
+///     write a few cycles: the replacement's greater strength makes readers
+///     take its samples;
+///  5. for `swap_blend` cycles from K the replacement adds the offset the
 ///     two outputs had at the last cycle compared, fading linearly to zero
 ///     (bumpless transfer: the command turns from one model's value into
 ///     the other's instead of stepping);
-///  5. the supervisor stops the incumbent.
+///  6. the supervisor stops the incumbent (or, on an abort, the replacement).
 /// The replacement's writer exists, matched and with its strength known to
 /// every reader, from its start-up: nothing about the switch waits on
 /// discovery.
@@ -55,6 +63,7 @@ enum class SwapRole : unsigned {
   kShadow = 1,   // computing and comparing, not commanding
   kLive = 2,     // a replacement that took over (from takeover_cycle)
   kRetired = 3,  // an incumbent that stopped commanding (from takeover_cycle)
+  kAborted = 4,  // a replacement whose shadow difference exceeded the tolerance before its decide cycle
 };
 
 const char* to_string(SwapRole r);
@@ -63,6 +72,7 @@ inline constexpr const char* kSwapShadowParam = "swap_shadow";
 inline constexpr const char* kSwapBlendParam = "swap_blend";  // cycles of bumpless transfer
 inline constexpr unsigned kSwapTakeOver = 1;  // SwapCommand::action
 inline constexpr unsigned kSwapRetire = 2;
+inline constexpr unsigned kSwapConfirm = 3;  // from the replacement, at its decide cycle
 
 /// How far two outputs of the same cycle are apart, in the output's own
 /// unit: N m for torques, m for a COP, experts for an activation.
@@ -125,6 +135,10 @@ class SwapOrders {
   explicit SwapOrders(Node& node);
   /// Take the orders that arrived (for this component); cheap, no allocation.
   void poll();
+  /// In shadow, after comparing up to `cycle` (largest difference so far
+  /// `diff_max`): abort if over the tolerance before the decide cycle,
+  /// confirm at it. Writes the confirmation once.
+  void decide(std::uint64_t cycle, double diff_max);
   /// Whether this component writes its output for `cycle`; updates the role.
   bool commands(std::uint64_t cycle);
   SwapRole role() const { return role_; }
@@ -139,12 +153,21 @@ class SwapOrders {
  private:
   Node& node_;
   std::unique_ptr<Reader<msg::SwapCommand>> reader_;
+  std::unique_ptr<AsyncWriter<msg::SwapCommand, 4>> confirm_out_;  // a replacement's
+  std::string slot_;
   msg::SwapCommand order_{};
   SwapRole role_ = SwapRole::kNone;
   bool shadow_ = false;
   bool have_order_ = false;
   unsigned action_ = 0;
-  std::uint64_t cycle_ = 0;
+  std::uint64_t cycle_ = 0;       // K
+  std::uint64_t decide_ = 0;      // D (take over)
+  double tolerance_ = -1.0;       // take over
+  bool confirmed_ = false;        // take over: sent; retire: received
+  std::uint64_t from_ = 0;        // the first cycle the replacement commands
+  msg::SwapCommand confirm_{};    // a replacement's confirmation
+  bool have_confirm_ = false;     // the newest confirmation in this slot
+  std::uint64_t confirmed_k_ = 0, confirmed_from_ = 0;
   std::uint64_t blend_ = 0;
   std::uint64_t live_since_ = 0;
 };
@@ -186,6 +209,14 @@ class SlotOutput {
     return theirs_.empty() ? nullptr : theirs_.latest_up_to(~std::uint64_t{0});
   }
 
+  /// In shadow mode: the incumbent's output for `cycle` if it has come,
+  /// else its newest (incumbent_latest()), or nullptr.
+  const T* incumbent_at(std::uint64_t cycle) {
+    const T* newest = incumbent_latest();
+    const T* at = newest ? theirs_.find(cycle) : nullptr;
+    return at ? at : newest;
+  }
+
   /// This cycle's output: written if this component commands its cycle; in
   /// shadow mode compared with the incumbent's instead.
   void write(const T& sample) {
@@ -195,8 +226,11 @@ class SlotOutput {
     }
     orders_->poll();
     const SwapRole before = orders_->role();
+    if (orders_->role() == SwapRole::kShadow) {
+      compare(sample);
+      orders_->decide(sample.cycle(), stats_.diff_max);
+    }
     const bool commands = orders_->commands(sample.cycle());
-    if (orders_->role() == SwapRole::kShadow) compare(sample);
     const std::uint64_t since = orders_->live_since();
     if (commands && orders_->role() == SwapRole::kLive && have_pair_ && sample.cycle() >= since &&
         sample.cycle() < since + orders_->blend_cycles()) {

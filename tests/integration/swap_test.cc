@@ -284,6 +284,57 @@ TEST(LiveSwap, BalancePolePlacementToLqrInLockStep) {
   expect_clean_swap("balance pole placement -> LQR", inc, repl, sw, 28, 3000, 1100);
 }
 
+// A replacement that passes its warm-up and then differs by more than the
+// tolerance before its decide cycle aborts: it never writes, the incumbent
+// (never confirmed) never stops, and the loop is the incumbent's alone from
+// start to end, bit for bit. The humanoid stands, the LQR replacement
+// warms up (its COP within 0.4-0.9 mm of pole placement's), then a 40 N s
+// push at 5 s makes the two designs answer differently.
+TEST(LiveSwap, ReplacementOverToleranceBeforeTheDecideCycleAborts) {
+  test::TempDir dir;
+  const GraphEdit base =
+      edit(deploy("humanoid_stand.xml"), {{"sim", "duration", "8"}, {"sim", "pushes", "5 utorso 200 0 0 0.2"}});
+  const RunRecord inc = run_graph(write_graph(dir, "pole_push", base), kDomainHumanoid, dir);
+  launcher::SwapRequest req;
+  req.target = "balance";
+  req.set = {{"design", "lqr"}};
+  // m of COP: twice the largest difference seen in warm-ups (0.4-0.9 mm);
+  // the push drives it to 2.7 mm.
+  req.tolerance = 0.0018;
+  // K far ahead (10 s of cycles at the loop's rate, 350-600 Hz in
+  // lock-step; D half way): the push falls between the warm-up's end and D.
+  req.margin_s = 10.0;
+  const RunRecord sw = run_graph(write_graph(dir, "abort", base), kDomainHumanoid, dir, req, 1250);  // 2.5 s
+  ASSERT_EQ(sw.swaps.size(), 1u);
+  const auto& o = sw.swaps.front();
+  EXPECT_FALSE(o.done);
+  EXPECT_NE(o.why.find("before its decide cycle"), std::string::npos) << o.why;
+  EXPECT_GT(o.diff_max, req.tolerance);
+  EXPECT_GE(o.shadow_cycles, req.warmup);
+  EXPECT_GT(o.takeover_cycle, 2500u) << "the push must fall before D, which is before K";
+  for (const RunRecord* r : {&inc, &sw}) {
+    EXPECT_EQ(r->last_cycle, 4000u);
+    EXPECT_FALSE(r->sim_damped);
+    EXPECT_EQ(r->sim.missed_cycles(), 0u);
+    EXPECT_EQ(r->wbo.missed_cycles(), 0u);
+  }
+  // The incumbent commanded every cycle: the commands are its alone.
+  std::size_t compared = 0, differing = 0;
+  for (const auto& [k, c] : sw.cmd) {
+    auto b = inc.cmd.find(k);
+    if (b == inc.cmd.end()) continue;
+    ++compared;
+    for (std::size_t j = 0; j < 28; ++j) differing += c.torque()[j] != b->second.torque()[j];
+  }
+  EXPECT_GT(compared, 3900u);
+  EXPECT_EQ(differing, 0u) << "the aborted replacement reached the loop";
+  EXPECT_EQ(sw.incumbent.swap_role(), static_cast<unsigned>(runtime::SwapRole::kNone));
+  std::printf("aborted swap: %s; %llu shadow cycles, max diff %.4g m (tolerance %.3g); takeover would have been "
+              "cycle %llu; %zu commands identical to the incumbent-only run's\n",
+              o.why.c_str(), static_cast<unsigned long long>(o.shadow_cycles), o.diff_max, req.tolerance,
+              static_cast<unsigned long long>(o.takeover_cycle), compared);
+}
+
 // -- the arm's slots: ID model, gating classifier, GP contact model -------------
 
 /// The Table II graph on the arm (PD + ID + CM, the bottle), 5 s, and the
