@@ -129,9 +129,14 @@ int main(int argc, char** argv) {
           cop = measured;
         } else if (cop_measured && have_measured) {
           cop = measured;
-        } else if (out->role() == runtime::SwapRole::kShadow) {
-          // Tracking mode: the COP the loop is given is the incumbent's.
-          if (const msg::BalanceCommand* inc = out->incumbent_latest()) cop = Eigen::Vector2d(inc->cop()[0], inc->cop()[1]);
+        }
+        if (out->role() == runtime::SwapRole::kShadow && !(cop_measured && have_measured)) {
+          // Tracking mode, from the first sample on: the COP the loop is
+          // given is the incumbent's of the cycle before (a replacement
+          // starting from the measured COP, or from an older sample of the
+          // incumbent's, answered 1-2 mm off).
+          if (const msg::BalanceCommand* inc = out->incumbent_at(d.cycle() - 1))
+            cop = Eigen::Vector2d(inc->cop()[0], inc->cop()[1]);
         }
         bi.cop = cop;
         ctl->update(bi, bo);
