@@ -127,10 +127,10 @@ int main(int argc, char** argv) {
           }
           ctl = std::make_unique<balance::BalanceController>(cfg);
           cop = measured;
-        } else if (cop_measured && have_measured) {
-          cop = measured;
         }
-        if (out->role() == runtime::SwapRole::kShadow && !(cop_measured && have_measured)) {
+        if (cop_measured && have_measured) {
+          cop = measured;
+        } else if (out->role() == runtime::SwapRole::kShadow) {
           // Tracking mode, from the first sample on: the COP the loop is
           // given is the incumbent's of the cycle before (a replacement
           // starting from the measured COP, or from an older sample of the

@@ -393,6 +393,13 @@ void Supervisor::finish_swap(bool done, const std::string& why) {
   swap_.reset();
 }
 
+namespace {
+std::string over_tolerance(const msg::ComponentStatus& replacement, double tolerance) {
+  return "in shadow its output differed from the incumbent's by up to " + fmt(replacement.shadow_diff_max()) +
+         " (tolerance " + fmt(tolerance) + ")";
+}
+}  // namespace
+
 void Supervisor::advance_swap() {
   SwapState& st = *swap_;
   const auto now = Steady::now();
@@ -416,8 +423,7 @@ void Supervisor::advance_swap() {
         return;
       }
       if (st.req.tolerance >= 0.0 && mine->shadow_diff_max() > st.req.tolerance) {
-        finish_swap(false, "in shadow its output differed from the incumbent's by up to " +
-                               fmt(mine->shadow_diff_max()) + " (tolerance " + fmt(st.req.tolerance) + ")");
+        finish_swap(false, over_tolerance(*mine, st.req.tolerance));
         return;
       }
       runner_->emit(EventKind::kSwapCompared, st.replacement, runner_->pid(st.replacement),
@@ -459,9 +465,8 @@ void Supervisor::advance_swap() {
     case SwapState::Phase::kTakeover: {
       if (mine && mine->swap_role() == static_cast<unsigned>(runtime::SwapRole::kAborted)) {
         // It never confirmed, so the incumbent never stopped commanding.
-        finish_swap(false, "in shadow its output differed from the incumbent's by up to " +
-                               fmt(mine->shadow_diff_max()) + " (tolerance " + fmt(st.req.tolerance) +
-                               ") before its decide cycle " + std::to_string(st.decide_cycle));
+        finish_swap(false, over_tolerance(*mine, st.req.tolerance) + " before its decide cycle " +
+                               std::to_string(st.decide_cycle));
         return;
       }
       const bool live = mine && mine->swap_role() == static_cast<unsigned>(runtime::SwapRole::kLive);

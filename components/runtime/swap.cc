@@ -36,6 +36,7 @@ void SwapOrders::poll() {
         confirmed_from_ = order_.cycle();
         have_confirm_ = true;
       }
+      continue;
     }
     if (!text_equals(order_.target(), node_.name())) continue;
     if (action != kSwapTakeOver && action != kSwapRetire) continue;

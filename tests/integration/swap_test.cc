@@ -208,6 +208,40 @@ double tracking_rms(const RunRecord& r, std::uint64_t from, std::size_t n) {
   return count ? std::sqrt(sum / static_cast<double>(count)) : NAN;
 }
 
+/// Commands of `a` and `b` for the same cycles in [from, to): how many
+/// cycles both have, and how many joint torques differ in them.
+struct CommandDiff {
+  std::size_t compared = 0, differing = 0;
+};
+CommandDiff compare_commands(const RunRecord& a, const RunRecord& b, std::size_t n, std::uint64_t from,
+                             std::uint64_t to) {
+  CommandDiff d;
+  for (auto it = a.cmd.lower_bound(from); it != a.cmd.end() && it->first < to; ++it) {
+    auto o = b.cmd.find(it->first);
+    if (o == b.cmd.end()) continue;
+    ++d.compared;
+    for (std::size_t j = 0; j < n; ++j) d.differing += it->second.torque()[j] != o->second.torque()[j];
+  }
+  return d;
+}
+
+/// Tracking no worse than the worse of the two runs without a swap, within
+/// 5 %. Before K the run is the incumbent's, from K the replacement acts on
+/// a state the incumbent's history made: the run is a mix of the two, and
+/// a contact episode can fall a little differently in it (in real time the
+/// runs differ by the machine's timing too). 5 % covers that; a swap that
+/// cost tracking (a jump, a lost cycle, a stale model) is far beyond it.
+struct Tracking {
+  double sw, inc, repl;
+};
+Tracking expect_tracking_no_worse(const RunRecord& inc, const RunRecord& repl, const RunRecord& sw,
+                                  std::size_t n_joints) {
+  const Tracking t{tracking_rms(sw, 100, n_joints), tracking_rms(inc, 100, n_joints),
+                   tracking_rms(repl, 100, n_joints)};
+  EXPECT_LE(t.sw, std::max(t.inc, t.repl) * 1.05);
+  return t;
+}
+
 /// Everything a swap must show, against the incumbent-only and the
 /// replacement-only runs.
 void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& repl, const RunRecord& sw, std::size_t n_joints,
@@ -229,16 +263,9 @@ void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& 
   EXPECT_EQ(sw.replacement.takeover_cycle(), K);
   EXPECT_GE(o.shadow_cycles, 100u);
   // The shadow disturbed nothing: identical commands before K.
-  std::size_t compared = 0, differing = 0;
-  for (const auto& [k, c] : sw.cmd) {
-    if (k >= K || k < 100) continue;
-    auto b = inc.cmd.find(k);
-    if (b == inc.cmd.end()) continue;
-    ++compared;
-    for (std::size_t j = 0; j < n_joints; ++j) differing += c.torque()[j] != b->second.torque()[j];
-  }
-  EXPECT_GT(compared, K / 2) << "commands recorded before the takeover";
-  EXPECT_EQ(differing, 0u) << "the shadow changed the loop before the takeover";
+  const CommandDiff before_k = compare_commands(sw, inc, n_joints, 100, K);
+  EXPECT_GT(before_k.compared, K / 2) << "commands recorded before the takeover";
+  EXPECT_EQ(before_k.differing, 0u) << "the shadow changed the loop before the takeover";
   // No jump.
   const double step_swap = max_step(sw, K - 1, K + 2, n_joints);
   // The controller's own steps in steady operation (the humanoid's first
@@ -250,21 +277,13 @@ void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& 
       at_k = std::max(at_k, std::abs(sw.cmd.at(K).torque()[j] - inc.cmd.at(K).torque()[j]));
   }
   EXPECT_LE(step_swap, step_inc) << "the swap's step exceeds any the controller makes by itself";
-  // Tracking.
-  const double e_inc = tracking_rms(inc, 100, n_joints), e_repl = tracking_rms(repl, 100, n_joints),
-               e_sw = tracking_rms(sw, 100, n_joints);
-  // Before K the run is the incumbent's, from K the replacement acts on a
-  // state the incumbent's history made: the run is a mix of the two, and a
-  // contact episode can fall a little differently in it. 5 % covers that;
-  // a swap that cost tracking (a jump, a lost cycle, a stale model) is far
-  // beyond it.
-  EXPECT_LE(e_sw, std::max(e_inc, e_repl) * 1.05);
+  const Tracking e = expect_tracking_no_worse(inc, repl, sw, n_joints);
   std::printf("%s: takeover at cycle %llu after %llu shadow cycles (max diff %.4g, rms %.4g), %.2f s from the "
               "request; command step around K %.4g N m (largest step of the incumbent's run %.4g), "
               "|u_swap(K) - u_inc(K)| %.4g N m; tracking rms %.5f rad (incumbent alone %.5f, replacement alone "
               "%.5f); sim late (re-sent cycles answered twice) %llu; wall %.1f s\n",
               what, static_cast<unsigned long long>(K), static_cast<unsigned long long>(o.shadow_cycles), o.diff_max,
-              o.diff_rms, o.seconds, step_swap, step_inc, at_k, e_sw, e_inc, e_repl,
+              o.diff_rms, o.seconds, step_swap, step_inc, at_k, e.sw, e.inc, e.repl,
               static_cast<unsigned long long>(sw.sim.late_inputs()), sw.wall_s);
 }
 
@@ -288,7 +307,7 @@ TEST(LiveSwap, BalancePolePlacementToLqrInLockStep) {
 // tolerance before its decide cycle aborts: it never writes, the incumbent
 // (never confirmed) never stops, and the loop is the incumbent's alone from
 // start to end, bit for bit. The humanoid stands, the LQR replacement
-// warms up (its COP within 0.4-0.9 mm of pole placement's), then a 40 N s
+// warms up (its COP within 0.4-1.0 mm of pole placement's), then a 40 N s
 // push at 5 s makes the two designs answer differently.
 TEST(LiveSwap, ReplacementOverToleranceBeforeTheDecideCycleAborts) {
   test::TempDir dir;
@@ -298,7 +317,7 @@ TEST(LiveSwap, ReplacementOverToleranceBeforeTheDecideCycleAborts) {
   launcher::SwapRequest req;
   req.target = "balance";
   req.set = {{"design", "lqr"}};
-  // m of COP: twice the largest difference seen in warm-ups (0.4-0.9 mm);
+  // m of COP: about twice the largest difference seen in warm-ups (0.4-1.0 mm);
   // the push drives it to 2.7 mm.
   req.tolerance = 0.0018;
   // K far ahead (10 s of cycles at the loop's rate, 350-600 Hz in
@@ -319,23 +338,21 @@ TEST(LiveSwap, ReplacementOverToleranceBeforeTheDecideCycleAborts) {
     EXPECT_EQ(r->wbo.missed_cycles(), 0u);
   }
   // The incumbent commanded every cycle: the commands are its alone.
-  std::size_t compared = 0, differing = 0;
-  for (const auto& [k, c] : sw.cmd) {
-    auto b = inc.cmd.find(k);
-    if (b == inc.cmd.end()) continue;
-    ++compared;
-    for (std::size_t j = 0; j < 28; ++j) differing += c.torque()[j] != b->second.torque()[j];
-  }
-  EXPECT_GT(compared, 3900u);
-  EXPECT_EQ(differing, 0u) << "the aborted replacement reached the loop";
+  const CommandDiff all = compare_commands(sw, inc, 28, 0, ~std::uint64_t{0});
+  EXPECT_GT(all.compared, 3900u);
+  EXPECT_EQ(all.differing, 0u) << "the aborted replacement reached the loop";
   EXPECT_EQ(sw.incumbent.swap_role(), static_cast<unsigned>(runtime::SwapRole::kNone));
   std::printf("aborted swap: %s; %llu shadow cycles, max diff %.4g m (tolerance %.3g); takeover would have been "
               "cycle %llu; %zu commands identical to the incumbent-only run's\n",
               o.why.c_str(), static_cast<unsigned long long>(o.shadow_cycles), o.diff_max, req.tolerance,
-              static_cast<unsigned long long>(o.takeover_cycle), compared);
+              static_cast<unsigned long long>(o.takeover_cycle), all.compared);
 }
 
 // -- the arm's slots: ID model, gating classifier, GP contact model -------------
+
+// The threshold heuristic's parameters, which the SVM gating does not take.
+const std::vector<std::string> kThresholdParams = {"n_experts",     "expert_region", "on_threshold",
+                                                   "off_threshold", "min_on_frames", "min_off_frames"};
 
 /// The Table II graph on the arm (PD + ID + CM, the bottle), 5 s, and the
 /// models its swaps load, trained once from one recorded run: a learned ID
@@ -378,6 +395,32 @@ class ArmSwap : public ::testing::Test {
     dir_ = nullptr;
   }
   static std::string model(const std::string& name) { return dir_->path() + "/" + name; }
+  /// The SVM gating in place of the threshold heuristic: `e` edited to run
+  /// it from the start, and the swap request that puts it in live.
+  static GraphEdit with_svm_gating(GraphEdit e) {
+    e.params.emplace_back("gating", "mode", "svm");
+    e.params.emplace_back("gating", "model", model("gating.svm"));
+    for (const auto& p : kThresholdParams) e.unset_params.emplace_back("gating", p);
+    return e;
+  }
+  static launcher::SwapRequest svm_gating_swap() {
+    launcher::SwapRequest req;
+    req.target = "gating";
+    req.set = {{"mode", "svm"}, {"model", model("gating.svm")}};
+    req.unset = kThresholdParams;
+    return req;
+  }
+  /// The retrained contact model in place of the old one, likewise.
+  static GraphEdit with_retrained_expert(GraphEdit e) {
+    e.params.emplace_back("expert0", "model", model("retrained.gp"));
+    return e;
+  }
+  static launcher::SwapRequest retrained_expert_swap() {
+    launcher::SwapRequest req;
+    req.target = "expert0";
+    req.set = {{"model", model("retrained.gp")}};
+    return req;
+  }
   /// The base graph of every arm run: deploy/arm_calandra.xml, 5 s, the old contact model.
   static GraphEdit arm() {
     GraphEdit e = edit(deploy("arm_calandra.xml"), {{"sim", "duration", "5"}});
@@ -402,33 +445,18 @@ TEST_F(ArmSwap, IdModelRigidBodyToLearnedInLockStep) {
   expect_clean_swap("ID model rigid body -> learned", inc, repl, sw, 4, 5000, 100);
 }
 
-// The threshold heuristic's parameters, which the SVM gating does not take.
-const std::vector<std::string> kThresholdParams = {"n_experts",     "expert_region", "on_threshold",
-                                                   "off_threshold", "min_on_frames", "min_off_frames"};
-
 TEST_F(ArmSwap, GatingThresholdToSvmInLockStep) {
-  GraphEdit svm = arm();
-  svm.params.emplace_back("gating", "mode", "svm");
-  svm.params.emplace_back("gating", "model", model("gating.svm"));
-  for (const auto& p : kThresholdParams) svm.unset_params.emplace_back("gating", p);
   const RunRecord inc = run_graph(write_graph(*dir_, "gate_thr", arm()), kDomainArm, *dir_);
-  const RunRecord repl = run_graph(write_graph(*dir_, "gate_svm", svm), kDomainArm, *dir_);
-  launcher::SwapRequest req;
-  req.target = "gating";
-  req.set = {{"mode", "svm"}, {"model", model("gating.svm")}};
-  req.unset = kThresholdParams;
+  const RunRecord repl = run_graph(write_graph(*dir_, "gate_svm", with_svm_gating(arm())), kDomainArm, *dir_);
+  const launcher::SwapRequest req = svm_gating_swap();
   const RunRecord sw = run_graph(write_graph(*dir_, "gate_swap", arm()), kDomainArm, *dir_, req, 2000);
   expect_clean_swap("gating threshold -> SVM", inc, repl, sw, 4, 5000, 100);
 }
 
 TEST_F(ArmSwap, ContactModelOldToRetrainedInLockStep) {
-  GraphEdit re = arm();
-  re.params.emplace_back("expert0", "model", model("retrained.gp"));
   const RunRecord inc = run_graph(write_graph(*dir_, "cm_old", arm()), kDomainArm, *dir_);
-  const RunRecord repl = run_graph(write_graph(*dir_, "cm_new", re), kDomainArm, *dir_);
-  launcher::SwapRequest req;
-  req.target = "expert0";
-  req.set = {{"model", model("retrained.gp")}};
+  const RunRecord repl = run_graph(write_graph(*dir_, "cm_new", with_retrained_expert(arm())), kDomainArm, *dir_);
+  const launcher::SwapRequest req = retrained_expert_swap();
   // In the middle of the bottle's first contact (about 1.0-2.4 s): the
   // shadow compares, and the takeover falls, while the expert is active.
   const RunRecord sw = run_graph(write_graph(*dir_, "cm_swap", arm()), kDomainArm, *dir_, req, 1100);
@@ -525,6 +553,25 @@ GraphEdit realtime(GraphEdit e, double dt, int duration_s,
   return e;
 }
 
+/// Whether the command the sim applied over the step before state `s` was
+/// that of the cycle before: if not, `s` is a cycle without a fresh command.
+bool fresh(const msg::JointState& s) {
+  const std::uint64_t applied = s.command_cycle();
+  return applied != msg::kNoCommand && applied + 1 >= s.cycle();
+}
+
+/// States of `r` in [from, to] without a fresh command; their cycles listed
+/// in `at` (the first few) if given.
+std::uint64_t stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to, std::string* at = nullptr) {
+  std::uint64_t n = 0;
+  for (auto it = r.state.lower_bound(from); it != r.state.end() && it->first <= to; ++it) {
+    if (fresh(it->second)) continue;
+    ++n;
+    if (at != nullptr && at->size() < 200) *at += " " + std::to_string(it->first);
+  }
+  return n;
+}
+
 /// A swap in real time, against runs of the incumbent alone (`base`) and of
 /// the replacement alone (`repl`). Every state the sim published carries
 /// the cycle of the command applied over the step before it; one whose
@@ -551,19 +598,10 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   const std::uint64_t K = o.takeover_cycle;
   EXPECT_EQ(sw.replacement.swap_role(), static_cast<unsigned>(runtime::SwapRole::kLive));
   const std::uint64_t from = requested_at, to = std::min<std::uint64_t>(K + after, last - 1);
-  auto fresh = [](const msg::JointState& s) {
-    const std::uint64_t applied = s.command_cycle();
-    return applied != msg::kNoCommand && applied + 1 >= s.cycle();
-  };
-  std::uint64_t stale = 0, seen = 0;
   std::string stale_at;
-  for (auto it = sw.state.lower_bound(from); it != sw.state.end() && it->first <= to; ++it) {
-    ++seen;
-    if (!fresh(it->second)) {
-      ++stale;
-      if (stale_at.size() < 200) stale_at += " " + std::to_string(it->first);
-    }
-  }
+  const std::uint64_t stale = stale_between(sw, from, to, &stale_at);
+  const auto seen = static_cast<std::uint64_t>(
+      std::distance(sw.state.lower_bound(from), sw.state.upper_bound(to)));
   EXPECT_GT(seen, (to - from) * 9 / 10) << "states recorded over the swap";
   for (std::uint64_t k = K - 2; holds_rate && k <= K + 2; ++k) {
     auto it = sw.state.find(k);
@@ -571,12 +609,7 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
     EXPECT_TRUE(fresh(it->second)) << "no fresh command at cycle " << k << ", around the takeover " << K;
   }
   // The same window of the runs without a swap.
-  auto stale_between = [&](const RunRecord& r) {
-    std::uint64_t n = 0;
-    for (auto it = r.state.lower_bound(from); it != r.state.end() && it->first <= to; ++it) n += !fresh(it->second);
-    return n;
-  };
-  const std::uint64_t stale_alone = std::max(stale_between(base), stale_between(repl));
+  const std::uint64_t stale_alone = std::max(stale_between(base, from, to), stale_between(repl, from, to));
   const double mean = static_cast<double>(stale_alone);
   EXPECT_LE(static_cast<double>(stale), mean + 4.0 * std::sqrt(mean) + 2.0)
       << "the swap added missed cycles, at" << stale_at << " (request " << requested_at << ", takeover " << K
@@ -586,10 +619,7 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   const double step_run =
       std::max(max_step(sw, steady_from, K - 10, n_joints), max_step(sw, K + 10, last - 1, n_joints));
   EXPECT_LE(step_swap, step_run);
-  const double e_base = tracking_rms(base, 100, n_joints), e_repl = tracking_rms(repl, 100, n_joints),
-               e_sw = tracking_rms(sw, 100, n_joints);
-  // 5 %: as in lock-step, and in real time the runs differ by the machine's timing too.
-  EXPECT_LE(e_sw, std::max(e_base, e_repl) * 1.05);
+  const Tracking e = expect_tracking_no_worse(base, repl, sw, n_joints);
   std::printf("real time, %s: takeover at cycle %llu (%.2f s from the request), %llu of %llu "
               "states over cycles %llu-%llu without a fresh command (%llu in the same window without the swap); "
               "sim missed %llu in the whole run (%llu "
@@ -600,7 +630,7 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               static_cast<unsigned long long>(to), static_cast<unsigned long long>(stale_alone),
               static_cast<unsigned long long>(sw.sim.missed_cycles()),
               static_cast<unsigned long long>(base.sim.missed_cycles()),
-              static_cast<unsigned long long>(repl.sim.missed_cycles()), step_swap, step_run, e_sw, e_base, e_repl);
+              static_cast<unsigned long long>(repl.sim.missed_cycles()), step_swap, step_run, e.sw, e.inc, e.repl);
 }
 
 // The arms' real-time tick: 250 Hz. At 500 Hz this machine misses 0-6
@@ -687,17 +717,10 @@ TEST_F(ArmSwap, GatingThresholdToSvmInRealTime) {
   const double dt = arm_rt_dt();
   const auto at = static_cast<std::uint64_t>(std::lround(1.5 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(5.0 / dt));
-  launcher::SwapRequest req;
-  req.target = "gating";
-  req.set = {{"mode", "svm"}, {"model", model("gating.svm")}};
-  req.unset = kThresholdParams;
-  GraphEdit svm = arm();
-  svm.params.emplace_back("gating", "mode", "svm");
-  svm.params.emplace_back("gating", "model", model("gating.svm"));
-  for (const auto& p : kThresholdParams) svm.unset_params.emplace_back("gating", p);
   const RunRecord base = run_graph(graph, kDomainRealtime, *dir_);
-  const RunRecord repl = run_graph(write_graph(*dir_, "gate_svm_rt", arm_realtime(svm)), kDomainRealtime, *dir_);
-  const RunRecord sw = run_graph(graph, kDomainRealtime, *dir_, req, at);
+  const RunRecord repl =
+      run_graph(write_graph(*dir_, "gate_svm_rt", arm_realtime(with_svm_gating(arm()))), kDomainRealtime, *dir_);
+  const RunRecord sw = run_graph(graph, kDomainRealtime, *dir_, svm_gating_swap(), at);
   expect_realtime_swap("gating threshold -> SVM", base, repl, sw, 4, at, last, 500, 100);
 }
 
@@ -706,14 +729,10 @@ TEST_F(ArmSwap, ContactModelOldToRetrainedInRealTime) {
   const double dt = arm_rt_dt();
   const auto at = static_cast<std::uint64_t>(std::lround(1.1 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(5.0 / dt));
-  launcher::SwapRequest req;
-  req.target = "expert0";
-  req.set = {{"model", model("retrained.gp")}};
-  GraphEdit re = arm();
-  re.params.emplace_back("expert0", "model", model("retrained.gp"));
   const RunRecord base = run_graph(graph, kDomainRealtime, *dir_);
-  const RunRecord repl = run_graph(write_graph(*dir_, "cm_new_rt", arm_realtime(re)), kDomainRealtime, *dir_);
-  const RunRecord sw = run_graph(graph, kDomainRealtime, *dir_, req, at);
+  const RunRecord repl =
+      run_graph(write_graph(*dir_, "cm_new_rt", arm_realtime(with_retrained_expert(arm()))), kDomainRealtime, *dir_);
+  const RunRecord sw = run_graph(graph, kDomainRealtime, *dir_, retrained_expert_swap(), at);
   expect_realtime_swap("contact model old -> retrained", base, repl, sw, 4, at, last, 300, 100);
 }
 
