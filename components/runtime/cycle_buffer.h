@@ -60,7 +60,9 @@ class CycleBuffer {
 /// The newest sample of the topic that drives a component's cycle (the
 /// joint state), held until the component has served it. A sample replaced
 /// before it was served is a cycle the component missed; drain() counts
-/// those so each node need not.
+/// those so each node need not. A re-send of the cycle last served (the
+/// lock-step sim repeats its state when the answer is slow, and the answer
+/// may cross the repeat) is not a miss when a newer cycle replaces it.
 template <typename T>
 class PendingSample {
  public:
@@ -70,7 +72,10 @@ class PendingSample {
   std::uint64_t drain(Reader& reader) {
     std::uint64_t missed = 0;
     while (reader.take(incoming_)) {
-      if (pending_ && incoming_.cycle() != sample_.cycle()) ++missed;
+      if (pending_ && incoming_.cycle() != sample_.cycle() &&
+          !(served_any_ && sample_.cycle() == served_)) {
+        ++missed;
+      }
       sample_ = incoming_;
       pending_ = true;
     }
@@ -79,12 +84,18 @@ class PendingSample {
   bool pending() const { return pending_; }
   const T& get() const { return sample_; }
   /// The sample is served (or rejected): wait for the next one.
-  void clear() { pending_ = false; }
+  void clear() {
+    pending_ = false;
+    served_ = sample_.cycle();
+    served_any_ = true;
+  }
 
  private:
   T sample_{};
   T incoming_{};
+  std::uint64_t served_ = 0;
   bool pending_ = false;
+  bool served_any_ = false;
 };
 
 }  // namespace skinwbc::runtime

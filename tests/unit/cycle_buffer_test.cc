@@ -89,4 +89,24 @@ TEST(PendingSample, KeepsNewestAndCountsUnservedOnesAsMissed) {
   EXPECT_EQ(p.get().c, 4u);
 }
 
+// The lock-step sim re-sends a state whose answer is slow; the answer can
+// cross the re-send, so the served cycle's copy arrives with the next one.
+TEST(PendingSample, AReSentServedCycleOvertakenByTheNextIsNotMissed) {
+  PendingSample<Sample> p;
+  FakeReader r;
+  r.queue = {{7, 0}};
+  EXPECT_EQ(p.drain(r), 0u);
+  p.clear();                     // 7 served
+  r.queue = {{7, 0}, {8, 0}};    // 7's re-send, then 8
+  EXPECT_EQ(p.drain(r), 0u);
+  EXPECT_EQ(p.get().c, 8u);
+  r.queue = {{9, 0}};            // 8 never served: that one is missed
+  EXPECT_EQ(p.drain(r), 1u);
+  p.clear();
+  r.queue = {{9, 0}};            // a lone re-send of the served 9 is pending again
+  EXPECT_EQ(p.drain(r), 0u);
+  EXPECT_TRUE(p.pending());
+  EXPECT_EQ(p.get().c, 9u);
+}
+
 }  // namespace
