@@ -132,13 +132,8 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   }
   rt_priority_ = rt_priority;
   if (rt_priority > 0) {
-    // Before the participant exists, so every DDS thread inherits it.
-    sched_param sp{};
-    sp.sched_priority = rt_priority;
-    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
-      std::fprintf(stderr, "skinwbc '%s': warning: SCHED_FIFO %d refused (%s); running with normal scheduling\n",
-                   name_.c_str(), rt_priority, std::strerror(errno));
-    }
+    // SCHED_FIFO itself waits for activation (set_state); memory is
+    // locked now, before the participant maps its segments.
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
       std::fprintf(stderr, "skinwbc '%s': warning: mlockall refused (%s)\n", name_.c_str(),
                    std::strerror(errno));
@@ -197,26 +192,38 @@ void Node::set_flags(unsigned flags) {
 }
 
 namespace {
-/// Every thread of this process (the DDS threads too) to normal scheduling.
-void unschedule_all_threads() {
+/// Every thread of this process (the DDS threads too) to `policy`; false if
+/// the OS refused any (errno says why).
+bool schedule_all_threads(int policy, int priority) {
   DIR* d = opendir("/proc/self/task");
-  if (d == nullptr) return;
+  if (d == nullptr) return false;
   sched_param sp{};
+  sp.sched_priority = priority;
+  bool ok = true;
   while (const dirent* e = readdir(d)) {
     if (e->d_name[0] == '.') continue;
-    sched_setscheduler(static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10)), SCHED_OTHER, &sp);
+    ok = sched_setscheduler(static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10)), policy, &sp) == 0 && ok;
   }
   closedir(d);
+  return ok;
 }
 }  // namespace
 
 void Node::set_state(LifecycleState s) {
   state_ = s;
-  if (rt_priority_ > 0 && (s == LifecycleState::kShutdown || s == LifecycleState::kError)) {
+  if (rt_priority_ > 0 && s == LifecycleState::kActive && !fifo_) {
+    // Every thread, the DDS ones included, from the first cycle on. Threads
+    // started later by any of them inherit it.
+    fifo_ = true;
+    if (!schedule_all_threads(SCHED_FIFO, rt_priority_)) {
+      std::fprintf(stderr, "skinwbc '%s': warning: SCHED_FIFO %d refused (%s); running with normal scheduling\n",
+                   name_.c_str(), rt_priority_, std::strerror(errno));
+    }
+  } else if (fifo_ && (s == LifecycleState::kShutdown || s == LifecycleState::kError)) {
     // Shutting down (a retired incumbent, a stopped graph) at normal
     // priority: tearing DDS down takes no CPU from a loop still running.
-    rt_priority_ = 0;
-    unschedule_all_threads();
+    fifo_ = false;
+    schedule_all_threads(SCHED_OTHER, 0);
   }
   publish_status();
 }

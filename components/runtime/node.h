@@ -18,9 +18,14 @@
 ///   match_timeout   s   how long to wait for peers to match    (30)
 ///   rt_priority     -   SCHED_FIFO priority of the whole process, DDS
 ///                       threads included, with memory locked; 0 = normal
-///                       scheduling; back to normal scheduling when it
-///                       shuts down. Refused by the OS: a warning, not an
-///                       error (the loop still runs, with more jitter).  (0)
+///                       scheduling. Taken when the node turns active and
+///                       given up when it shuts down: start-up (loading a
+///                       model, discovery) and teardown run at normal
+///                       priority, so a component started or stopped
+///                       beside a running loop (a swap's replacement, a
+///                       restart, a retired incumbent) takes no CPU from
+///                       it. Refused by the OS: a warning, not an error
+///                       (the loop still runs, with more jitter).      (0)
 ///   cpus            -   CPUs the process (DDS threads included) may run on,
 ///                       e.g. "1" or "0,1"                          ("any")
 
@@ -169,7 +174,8 @@ class Node {
   double match_timeout_s_ = 30.0;
   std::int64_t next_status_ns_ = 0;
   LifecycleState state_ = LifecycleState::kConfiguring;
-  int rt_priority_ = 0;  // until it shuts down
+  int rt_priority_ = 0;
+  bool fifo_ = false;  // SCHED_FIFO: from activation until it shuts down
   unsigned flags_ = 0;
   std::uint64_t cycle_ = 0;
   double sim_time_ = 0.0;
