@@ -36,6 +36,7 @@ skinwbc_unit_test(recording_test skinwbc_recording)
 target_compile_definitions(recording_test PRIVATE SKINWBC_IDL_FILE="${PROJECT_SOURCE_DIR}/idl/skinwbc.idl")
 skinwbc_unit_test(arm_rnea_test skinwbc_arm_rnea skinwbc_arm_model)
 skinwbc_unit_test(id_dataset_test skinwbc_id skinwbc_gp skinwbc_arm_rnea)
+skinwbc_unit_test(stall_probe_test skinwbc_stall_probe)
 # The humanoid's unit tests: one list per part, beside its sources' tests.
 foreach(part humanoid balance estimation whole_body motion)
   include(${CMAKE_CURRENT_SOURCE_DIR}/unit/${part}.cmake OPTIONAL)
@@ -45,7 +46,7 @@ endforeach()
 # sim. Each uses its own DDS domain; they run one at a time (RUN_SERIAL) so
 # the lock-step loop has the machine's two cores to itself.
 add_library(skinwbc_integration_harness STATIC integration/harness.cc)
-target_link_libraries(skinwbc_integration_harness PUBLIC skinwbc_launcher GTest::gtest)
+target_link_libraries(skinwbc_integration_harness PUBLIC skinwbc_launcher skinwbc_stall_probe GTest::gtest)
 target_compile_definitions(skinwbc_integration_harness PRIVATE
   SKINWBC_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 target_compile_options(skinwbc_integration_harness PRIVATE ${SKINWBC_WARNINGS})

@@ -25,4 +25,4 @@ target_link_libraries(skinwbc_component_bench PRIVATE skinwbc_control skinwbc_se
 add_executable(skinwbc_deploy_bench deploy_bench.cc)
 target_compile_options(skinwbc_deploy_bench PRIVATE ${SKINWBC_WARNINGS})
 target_compile_definitions(skinwbc_deploy_bench PRIVATE SKINWBC_DEPLOY_DIR="${SKINWBC_SOURCE_DEPLOY_DIR}")
-target_link_libraries(skinwbc_deploy_bench PRIVATE skinwbc_launcher CLI11::CLI11)
+target_link_libraries(skinwbc_deploy_bench PRIVATE skinwbc_launcher skinwbc_stall_probe CLI11::CLI11)

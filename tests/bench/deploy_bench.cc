@@ -24,6 +24,7 @@
 #include "components/launcher/graph_edit.h"
 #include "components/launcher/supervisor.h"
 #include "components/runtime/types.h"
+#include "tests/support/stall_probe.h"
 
 using namespace skinwbc;
 namespace fs = std::filesystem;
@@ -221,6 +222,9 @@ int bench_realtime(double duration) {
                            {"wbo", "cpus", "1"}}},
                          "realtime");
   so.domain = g_domain;
+  // The platform's own stalls over the same run: the misses they explain
+  // are the machine's (tests/support/stall_probe.h).
+  test::StallProbe probe({0, 1}, std::chrono::microseconds(250), std::chrono::microseconds(300));
   launcher::Supervisor sup(so);
   sup.up();
   const std::uint64_t half = static_cast<std::uint64_t>(duration * 1000 / 2);
@@ -254,6 +258,8 @@ int bench_realtime(double duration) {
               static_cast<unsigned long long>(missed_before),
               static_cast<unsigned long long>(missed_after_swap - missed_before),
               static_cast<unsigned long long>(sim->late_inputs()), sim->latency_us_p99());
+  probe.stop();
+  std::printf("  platform stalls (no thread of ours could run for over 0.3 ms): %s\n", probe.summary().c_str());
   sup.down("bench");
   launcher::clean_stale_shm();
   return 0;

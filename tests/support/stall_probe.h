@@ -1,0 +1,71 @@
+#pragma once
+/// @file
+/// Finds the moments when a CPU ran none of our threads: the platform's
+/// stalls (on this VM, a vCPU the hypervisor did not schedule for a
+/// millisecond or more, docs/PERFORMANCE.md). One thread per CPU, pinned,
+/// at SCHED_FIFO 99 — above every component — sleeps to an absolute
+/// deadline every `period`; a wake-up later than `threshold` past its
+/// deadline means that, from the deadline to the wake-up, nothing of ours
+/// could run on that CPU. The idea of cyclictest, kept in memory so a
+/// real-time test can tell a missed cycle that fell in such a stall from
+/// one the software caused.
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace skinwbc::test {
+
+class StallProbe {
+ public:
+  struct Stall {
+    int cpu = 0;
+    std::int64_t begin_ns = 0;  // CLOCK_MONOTONIC: the missed deadline
+    std::int64_t end_ns = 0;    // the late wake-up
+  };
+
+  /// Starts one probe thread per CPU in `cpus`; throws std::runtime_error
+  /// if a thread cannot be pinned or given SCHED_FIFO 99 (needs root or
+  /// CAP_SYS_NICE, as the real-time graphs do).
+  StallProbe(std::vector<int> cpus, std::chrono::microseconds period, std::chrono::microseconds threshold);
+  ~StallProbe();
+  StallProbe(const StallProbe&) = delete;
+  StallProbe& operator=(const StallProbe&) = delete;
+
+  /// Stops the threads (idempotent); stalls() and the counts are final then.
+  void stop();
+  /// Every stall seen, in order of their end on each CPU. After stop().
+  const std::vector<Stall>& stalls() const { return all_; }
+  /// The first stall that overlaps [from_ns, to_ns], or nullptr. After stop().
+  const Stall* overlapping(std::int64_t from_ns, std::int64_t to_ns) const;
+  std::uint64_t wakeups() const { return wakeups_; }
+  /// The latest wake-up past its deadline, on any CPU (ns).
+  std::int64_t max_late_ns() const { return max_late_ns_; }
+  /// "N stalls over T ms on cpu0 ..., longest L ms" for a test's output.
+  std::string summary() const;
+
+ private:
+  struct PerCpu {
+    int cpu = 0;
+    std::vector<Stall> stalls;  // reserved before the thread starts
+    std::uint64_t wakeups = 0;
+    std::int64_t max_late_ns = 0;
+    std::string error;
+    std::atomic<int> started{0};  // 1 running, 2 refused (error says why)
+    std::thread thread;
+  };
+  void run(PerCpu& p);
+
+  std::int64_t period_ns_, threshold_ns_;
+  std::atomic<bool> stop_{false};
+  std::vector<PerCpu> per_cpu_;
+  std::vector<Stall> all_;
+  std::uint64_t wakeups_ = 0;
+  std::int64_t max_late_ns_ = 0;
+  bool stopped_ = false;
+};
+
+}  // namespace skinwbc::test
