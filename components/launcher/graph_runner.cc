@@ -249,7 +249,10 @@ void GraphRunner::check_deadlines() {
   const std::uint64_t allowance = options_.deadline_cycles + 2 * sim_step_max_;
   for (auto& m : members_) {
     if (m.is_sim || !m.running || !m.active_seen || !m.have_cycle || m.late) continue;
-    if (sim_cycle_ > m.sim_at_advance + allowance) {
+    // Behind: no advance while the sim advanced past the allowance, and
+    // its cycle that far behind the sim's (a status that reported a cycle
+    // ahead of the sim's newest report, at start-up, is not a stall).
+    if (sim_cycle_ > m.sim_at_advance + allowance && sim_cycle_ > m.cycle + allowance) {
       m.late = true;
       const long behind = static_cast<long>(sim_cycle_ - m.cycle);
       emit(EventKind::kDeadlineMissed, m.name, m.pid, behind,
