@@ -27,7 +27,12 @@
 ///     h = S τ_J⁰ + J_cᵀ f_c⁰ − g(q⁰) (eq. 14), both from the means over
 ///     the cycles of [estimate_time − estimate_window, estimate_time]
 ///     (2.5–2.8 s by default) while the optimizer holds the robot at rest;
-///     0 and flagged (bit 1) until then.
+///     0 and flagged (bit 1) until then. "At rest" is checked: if fewer
+///     than 90 % of the window's cycles had a centre of pressure (both
+///     feet loaded enough to define one), the robot was not standing still
+///     and both estimates are refused, with a message: the model's COM and
+///     h = 0 are kept (seen in real time on a 2-core VM, where the stance
+///     shook: 11-67 COPs of 120, offsets of 0.8-2 m, |h| of 1500 N).
 ///  4. The measured contact wrenches: each ankle sample moved to its foot's
 ///     contact point (humanoid/foot_wrench.h).
 ///  5. The reference COM: the model's COM at the reference pose on the
@@ -354,12 +359,19 @@ int main(int argc, char** argv) {
         }
         if (t >= est_end - 1e-9) {
           estimated = true;
-          if (com_from_cop && cop_count > 0) com_offset.head<2>() += cop_sum / static_cast<double>(cop_count);
-          if (estimate_h) h = h_sum / static_cast<double>(h_count);  // eq. (14)
-          std::printf("humanoid_id: at t = %.3f s: COM offset (%.4f, %.4f, %.4f) m from %d COPs; h %s "
-                      "(|h| base %.2f, joints %.2f)\n",
-                      t, com_offset.x(), com_offset.y(), com_offset.z(), cop_count,
-                      estimate_h ? "estimated" : "not estimated", h.head<6>().norm(), h.tail(nj).norm());
+          if (cop_count < 0.9 * h_count) {
+            std::printf("humanoid_id: at t = %.3f s: estimates refused: only %d of %d cycles of the window had "
+                        "a centre of pressure (expected >= 90 %%: the robot at rest on both feet); keeping the "
+                        "model's COM and h = 0\n",
+                        t, cop_count, h_count);
+          } else {
+            if (com_from_cop && cop_count > 0) com_offset.head<2>() += cop_sum / static_cast<double>(cop_count);
+            if (estimate_h) h = h_sum / static_cast<double>(h_count);  // eq. (14)
+            std::printf("humanoid_id: at t = %.3f s: COM offset (%.4f, %.4f, %.4f) m from %d COPs in %d cycles; "
+                        "h %s (|h| base %.2f, joints %.2f)\n",
+                        t, com_offset.x(), com_offset.y(), com_offset.z(), cop_count, h_count,
+                        estimate_h ? "estimated" : "not estimated", h.head<6>().norm(), h.tail(nj).norm());
+          }
           std::fflush(stdout);
         }
         com_ref_fixed = com + com_offset;  // held from here on
