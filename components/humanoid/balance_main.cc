@@ -115,9 +115,29 @@ int main(int argc, char** argv) {
       Eigen::Vector2d measured;
       const bool have_measured = measured_cop(d, measured);
       bool ok = true;
+      if (!ctl && !(bi.com.allFinite() && bi.com_velocity.allFinite() && bi.com_reference.allFinite() &&
+                    bi.com.z() > 0.0)) {
+        // No pendulum to build from this sample (a replacement joining a
+        // shaking stance sees one now and then): refuse it, wait for the next.
+        node.count_rejected();
+        if (++refused == 1 || refused % 1000 == 0) {
+          std::fprintf(stderr, "balance: cycle %llu refused before the first command (%llu so far): COM (%g, %g, "
+                       "%g) is no pendulum (expected finite, z > 0)\n",
+                       static_cast<unsigned long long>(d.cycle()), static_cast<unsigned long long>(refused),
+                       bi.com.x(), bi.com.y(), bi.com.z());
+        }
+        continue;
+      }
+      if (!ctl && !cop_measured && out->role() == runtime::SwapRole::kShadow &&
+          out->incumbent_at(d.cycle() - 1) == nullptr) {
+        // A replacement starts tracking from the incumbent's COP of the
+        // cycle before; its sample can come after this cycle's dynamics
+        // (two writers, no order between them): start on the next cycle.
+        continue;
+      }
       try {
         if (!ctl) {
-          // Built on the first sample (allocates once): L = the COM height.
+          // Built on the first valid sample (allocates once): L = the COM height.
           cfg.pendulum.length = bi.com.z();
           if (!have_measured) measured = bi.com.head<2>();
           if (clamp) {
@@ -142,7 +162,7 @@ int main(int argc, char** argv) {
         ctl->update(bi, bo);
         cop = bo.cop_desired;
       } catch (const std::invalid_argument& e) {
-        if (!ctl) throw;  // a first sample it cannot balance: a configuration error
+        if (!ctl) throw;  // a valid first sample it cannot balance: a configuration error
         ok = false;
         why = e.what();
       } catch (const std::runtime_error& e) {
