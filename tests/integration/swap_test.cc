@@ -39,6 +39,7 @@
 #include "components/runtime/swap.h"
 #include "components/runtime/types.h"
 #include "tests/integration/harness.h"
+#include "tests/support/stall_probe.h"
 
 #ifndef SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS
 #error "SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS must be defined by the build"
@@ -51,6 +52,10 @@ namespace {
 constexpr int kDomainArm = 140;
 constexpr int kDomainHumanoid = 141;
 constexpr int kDomainRealtime = 142;
+// The stall probe of the real-time runs: it wakes every 250 us on each CPU;
+// a wake-up more than 300 us late is a stall (its p99 is 50-100 us here).
+constexpr std::chrono::microseconds kProbePeriod{250};
+constexpr std::chrono::microseconds kStallThreshold{300};
 // The real-time tick of the Calandra graph (250 Hz): see arm_realtime.
 constexpr double kArmRealtimeDt = 0.004;
 
@@ -106,6 +111,10 @@ struct RunRecord {
   std::uint64_t last_cycle = 0;
   bool sim_damped = false;
   double wall_s = 0.0;
+  // Real-time runs: the platform's stalls over the run (StallProbe).
+  std::vector<test::StallProbe::Stall> stalls;
+  std::string stall_summary;
+  std::vector<launcher::Event> events;
 };
 
 /// Run `graph` to its end under a Supervisor; at sim cycle `swap_at` (if
@@ -132,6 +141,10 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
   auto& cmd_in = *cmd_inbox;
   auto& state_in = *state_inbox;
   auto& ref_in = *ref_inbox;
+  // The real-time runs (their own domain) watch both CPUs for the
+  // platform's stalls, to tell a cycle missed in one from one we caused.
+  std::optional<test::StallProbe> probe;
+  if (domain == kDomainRealtime) probe.emplace(std::vector<int>{0, 1}, kProbePeriod, kStallThreshold);
   auto drain = [&] {
     std::int64_t t = 0;
     msg::TorqueCommand c{};
@@ -176,9 +189,15 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
     if (const auto* s = sup.runner().status(req->target)) run.incumbent = *s;
   }
   run.swaps = sup.swaps();
+  run.events = sup.runner().events();
   sup.down("test over");
   drain();
   run.last_cycle = run.sim.cycle();
+  if (probe) {
+    probe->stop();
+    run.stalls = probe->stalls();
+    run.stall_summary = probe->summary();
+  }
   return run;
 }
 
@@ -242,6 +261,36 @@ Tracking expect_tracking_no_worse(const RunRecord& inc, const RunRecord& repl, c
   return t;
 }
 
+/// The log a swap's failure names ("... (see DIR/log/X.log)"), for the
+/// test's output: the test's directory is gone by the time anyone looks.
+std::string log_named_in(const std::string& why) {
+  const auto a = why.find("(see ");
+  const auto b = why.find(".log)", a);
+  if (a == std::string::npos || b == std::string::npos) return "";
+  const std::string path = why.substr(a + 5, b + 4 - (a + 5));
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return "\n--- " + path + " ---\n" + ss.str();
+}
+
+/// Events of `r` that say a component fell behind or a consumer served
+/// without one of its inputs (supervisor: deadline missed, degraded).
+std::size_t falling_behind(const RunRecord& r) {
+  return static_cast<std::size_t>(std::count_if(r.events.begin(), r.events.end(), [](const launcher::Event& e) {
+    return e.kind == launcher::EventKind::kDeadlineMissed || e.kind == launcher::EventKind::kDegraded;
+  }));
+}
+
+std::string event_list(const RunRecord& r) {
+  std::string out;
+  for (const auto& e : r.events) {
+    if (e.kind != launcher::EventKind::kDeadlineMissed && e.kind != launcher::EventKind::kDegraded) continue;
+    out += "\n  cycle " + std::to_string(e.cycle) + " " + e.component + ": " + e.text;
+  }
+  return out;
+}
+
 /// Everything a swap must show, against the incumbent-only and the
 /// replacement-only runs.
 void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& repl, const RunRecord& sw, std::size_t n_joints,
@@ -249,7 +298,7 @@ void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& 
   SCOPED_TRACE(what);
   ASSERT_EQ(sw.swaps.size(), 1u);
   const auto& o = sw.swaps.front();
-  ASSERT_TRUE(o.done) << o.why;
+  ASSERT_TRUE(o.done) << o.why << log_named_in(o.why);
   const std::uint64_t K = o.takeover_cycle;
   // No missed cycle.
   for (const RunRecord* r : {&inc, &repl, &sw}) {
@@ -266,24 +315,32 @@ void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& 
   const CommandDiff before_k = compare_commands(sw, inc, n_joints, 100, K);
   EXPECT_GT(before_k.compared, K / 2) << "commands recorded before the takeover";
   EXPECT_EQ(before_k.differing, 0u) << "the shadow changed the loop before the takeover";
+  EXPECT_LE(falling_behind(sw), std::max(falling_behind(inc), falling_behind(repl)))
+      << "components fell behind or consumers degraded during the swap:" << event_list(sw);
   // No jump.
   const double step_swap = max_step(sw, K - 1, K + 2, n_joints);
   // The controller's own steps in steady operation (the humanoid's first
   // seconds are the PD posture controller's blend, a start-up transient).
+  // Up to K that is the incumbent, from K on the replacement: the bound is
+  // the larger of the two runs' own steps (an SVM gating switches an
+  // expert on or off where the threshold does not, and makes the step of
+  // that expert's torque by itself, swap or no swap).
   const double step_inc = max_step(inc, steady_from, expected_last, n_joints);
+  const double step_repl = max_step(repl, steady_from, expected_last, n_joints);
   double at_k = 0.0;
   if (sw.cmd.count(K) && inc.cmd.count(K)) {
     for (std::size_t j = 0; j < n_joints; ++j)
       at_k = std::max(at_k, std::abs(sw.cmd.at(K).torque()[j] - inc.cmd.at(K).torque()[j]));
   }
-  EXPECT_LE(step_swap, step_inc) << "the swap's step exceeds any the controller makes by itself";
+  EXPECT_LE(step_swap, std::max(step_inc, step_repl))
+      << "the swap's step exceeds any the two controllers make by themselves";
   const Tracking e = expect_tracking_no_worse(inc, repl, sw, n_joints);
   std::printf("%s: takeover at cycle %llu after %llu shadow cycles (max diff %.4g, rms %.4g), %.2f s from the "
-              "request; command step around K %.4g N m (largest step of the incumbent's run %.4g), "
+              "request; command step around K %.4g N m (largest step of the incumbent's run %.4g, of the replacement's %.4g), "
               "|u_swap(K) - u_inc(K)| %.4g N m; tracking rms %.5f rad (incumbent alone %.5f, replacement alone "
               "%.5f); sim late (re-sent cycles answered twice) %llu; wall %.1f s\n",
               what, static_cast<unsigned long long>(K), static_cast<unsigned long long>(o.shadow_cycles), o.diff_max,
-              o.diff_rms, o.seconds, step_swap, step_inc, at_k, e.sw, e.inc, e.repl,
+              o.diff_rms, o.seconds, step_swap, step_inc, step_repl, at_k, e.sw, e.inc, e.repl,
               static_cast<unsigned long long>(sw.sim.late_inputs()), sw.wall_s);
 }
 
@@ -560,16 +617,59 @@ bool fresh(const msg::JointState& s) {
   return applied != msg::kNoCommand && applied + 1 >= s.cycle();
 }
 
-/// States of `r` in [from, to] without a fresh command; their cycles listed
-/// in `at` (the first few) if given.
-std::uint64_t stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to, std::string* at = nullptr) {
-  std::uint64_t n = 0;
-  for (auto it = r.state.lower_bound(from); it != r.state.end() && it->first <= to; ++it) {
-    if (fresh(it->second)) continue;
-    ++n;
-    if (at != nullptr && at->size() < 200) *at += " " + std::to_string(it->first);
+/// The platform stall of `r` that overlaps the step before state `it`:
+/// from the state before it was published (or two ticks before, if that
+/// one is not recorded) to this one. nullptr if none.
+const test::StallProbe::Stall* stall_in_step(const RunRecord& r,
+                                            std::map<std::uint64_t, msg::JointState>::const_iterator it) {
+  const std::int64_t to = it->second.stamp_ns();
+  std::int64_t from = to;
+  if (it != r.state.begin() && std::prev(it)->first + 1 == it->first) {
+    from = std::prev(it)->second.stamp_ns();
+  } else if (auto n = std::next(it); n != r.state.end()) {
+    from = to - 2 * (n->second.stamp_ns() - to) / static_cast<std::int64_t>(n->first - it->first);
   }
-  return n;
+  for (const auto& s : r.stalls) {
+    if (s.begin_ns <= to && s.end_ns >= from) return &s;
+  }
+  return nullptr;
+}
+
+/// The states of `r` in [from, to] without a fresh command: `n` in all,
+/// `in_stall` of them in a step the platform stalled (StallProbe); `at`
+/// lists the first few, each with its stall or with how long after the
+/// state before it the command for that state was written.
+struct Stale {
+  std::uint64_t n = 0, in_stall = 0;
+  std::string at;
+  std::uint64_t ours() const { return n - in_stall; }
+};
+Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
+  Stale st;
+  for (auto it = r.state.lower_bound(std::max<std::uint64_t>(from, 1)); it != r.state.end() && it->first <= to;
+       ++it) {
+    if (fresh(it->second)) continue;
+    ++st.n;
+    const auto* stall = stall_in_step(r, it);
+    if (stall != nullptr) ++st.in_stall;
+    if (st.at.size() > 400) continue;
+    char buf[96];
+    if (stall != nullptr) {
+      std::snprintf(buf, sizeof buf, " %llu (platform stall %.2f ms on cpu%d)",
+                    static_cast<unsigned long long>(it->first),
+                    static_cast<double>(stall->end_ns - stall->begin_ns) * 1e-6, stall->cpu);
+    } else if (auto c = r.cmd.find(it->first - 1); c != r.cmd.end() && it != r.state.begin() &&
+                                                     std::prev(it)->first + 1 == it->first) {
+      std::snprintf(buf, sizeof buf, " %llu (command %llu written %.0f us after its state)",
+                    static_cast<unsigned long long>(it->first), static_cast<unsigned long long>(it->first - 1),
+                    static_cast<double>(c->second.stamp_ns() - std::prev(it)->second.stamp_ns()) * 1e-3);
+    } else {
+      std::snprintf(buf, sizeof buf, " %llu (no command for %llu)", static_cast<unsigned long long>(it->first),
+                    static_cast<unsigned long long>(it->first - 1));
+    }
+    st.at += buf;
+  }
+  return st;
 }
 
 /// A swap in real time, against runs of the incumbent alone (`base`) and of
@@ -580,10 +680,15 @@ std::uint64_t stale_between(const RunRecord& r, std::uint64_t from, std::uint64_
 /// replacement's start-up included) to `after` cycles past the takeover K:
 ///  - the cycles around K (K-2 .. K+2) all have a fresh command, where the
 ///    machine holds the graph's rate (`holds_rate`; not the humanoid's);
-///  - the swap adds no missed cycles: this 2-core machine misses the odd
-///    cycle, in bursts, with no swap at all (docs/SWAP.md), so the count is
-///    held to that of the same window of the runs without the swap plus
-///    its spread (a Poisson bound, 4 standard deviations, +2);
+///  - the swap adds no missed cycles. A cycle missed in a step where the
+///    platform stalled a CPU (no thread of ours could run for over 0.3 ms,
+///    StallProbe) is the machine's, and is not counted. The others are held
+///    to the same window of the runs without the swap plus its spread (a
+///    Poisson bound, 4 standard deviations, +2): this 2-core VM also misses
+///    the odd cycle with no swap and no stall (docs/SWAP.md);
+///  - no component falls behind and no consumer degrades more often than
+///    in the runs without the swap: a replacement's start-up must not take
+///    the CPU from the incumbent or its neighbours;
 /// and the step at K is bounded by the run's own steps away from it (from
 /// `steady_from`: the humanoid's first seconds are the posture PD's
 /// blend), and the tracking is no worse than the worse of the runs without
@@ -594,12 +699,10 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   SCOPED_TRACE(what);
   ASSERT_EQ(sw.swaps.size(), 1u);
   const auto& o = sw.swaps.front();
-  ASSERT_TRUE(o.done) << o.why;
+  ASSERT_TRUE(o.done) << o.why << log_named_in(o.why);
   const std::uint64_t K = o.takeover_cycle;
   EXPECT_EQ(sw.replacement.swap_role(), static_cast<unsigned>(runtime::SwapRole::kLive));
   const std::uint64_t from = requested_at, to = std::min<std::uint64_t>(K + after, last - 1);
-  std::string stale_at;
-  const std::uint64_t stale = stale_between(sw, from, to, &stale_at);
   const auto seen = static_cast<std::uint64_t>(
       std::distance(sw.state.lower_bound(from), sw.state.upper_bound(to)));
   EXPECT_GT(seen, (to - from) * 9 / 10) << "states recorded over the swap";
@@ -608,29 +711,37 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
     ASSERT_NE(it, sw.state.end()) << "no state recorded at cycle " << k << ", around the takeover " << K;
     EXPECT_TRUE(fresh(it->second)) << "no fresh command at cycle " << k << ", around the takeover " << K;
   }
-  // The same window of the runs without a swap.
-  const std::uint64_t stale_alone = std::max(stale_between(base, from, to), stale_between(repl, from, to));
-  const double mean = static_cast<double>(stale_alone);
-  EXPECT_LE(static_cast<double>(stale), mean + 4.0 * std::sqrt(mean) + 2.0)
-      << "the swap added missed cycles, at" << stale_at << " (request " << requested_at << ", takeover " << K
-      << "); the runs without it missed " << stale_alone << " in the same window";
+  const Stale stale = stale_between(sw, from, to);
+  const Stale base_w = stale_between(base, from, to), repl_w = stale_between(repl, from, to);
+  const std::uint64_t alone = std::max(base_w.ours(), repl_w.ours());
+  const double mean = static_cast<double>(alone);
+  EXPECT_LE(static_cast<double>(stale.ours()), mean + 4.0 * std::sqrt(mean) + 2.0)
+      << "the swap added missed cycles, at" << stale.at << " (request " << requested_at << ", takeover " << K
+      << "); the runs without it missed " << alone << " outside platform stalls in the same window (incumbent alone:"
+      << base_w.at << "; replacement alone:" << repl_w.at << ")";
+  EXPECT_LE(falling_behind(sw), std::max(falling_behind(base), falling_behind(repl)))
+      << "components fell behind or consumers degraded during the swap:" << event_list(sw);
   EXPECT_FALSE(sw.sim_damped);
   const double step_swap = max_step(sw, K - 1, K + 2, n_joints);
   const double step_run =
       std::max(max_step(sw, steady_from, K - 10, n_joints), max_step(sw, K + 10, last - 1, n_joints));
   EXPECT_LE(step_swap, step_run);
   const Tracking e = expect_tracking_no_worse(base, repl, sw, n_joints);
-  std::printf("real time, %s: takeover at cycle %llu (%.2f s from the request), %llu of %llu "
-              "states over cycles %llu-%llu without a fresh command (%llu in the same window without the swap); "
-              "sim missed %llu in the whole run (%llu "
-              "incumbent alone, %llu replacement alone); step at K %.4g N m (run's own %.4g); tracking rms %.5f "
-              "rad (incumbent alone %.5f, replacement alone %.5f)\n",
-              what, static_cast<unsigned long long>(K), o.seconds, static_cast<unsigned long long>(stale),
-              static_cast<unsigned long long>(seen), static_cast<unsigned long long>(from),
-              static_cast<unsigned long long>(to), static_cast<unsigned long long>(stale_alone),
+  std::printf("real time, %s: takeover at cycle %llu (%.2f s from the request); over cycles %llu-%llu (%llu states) "
+              "%llu without a fresh command, %llu of them in platform stalls (without the swap: %llu/%llu and "
+              "%llu/%llu)%s; sim missed %llu in the whole run (%llu incumbent alone, %llu replacement alone); "
+              "step at K %.4g N m (run's own %.4g); tracking rms %.5f rad (incumbent alone %.5f, replacement "
+              "alone %.5f); platform stalls: %s\n",
+              what, static_cast<unsigned long long>(K), o.seconds, static_cast<unsigned long long>(from),
+              static_cast<unsigned long long>(to), static_cast<unsigned long long>(seen),
+              static_cast<unsigned long long>(stale.n), static_cast<unsigned long long>(stale.in_stall),
+              static_cast<unsigned long long>(base_w.n), static_cast<unsigned long long>(base_w.in_stall),
+              static_cast<unsigned long long>(repl_w.n), static_cast<unsigned long long>(repl_w.in_stall),
+              stale.at.empty() ? "" : (", at" + stale.at).c_str(),
               static_cast<unsigned long long>(sw.sim.missed_cycles()),
               static_cast<unsigned long long>(base.sim.missed_cycles()),
-              static_cast<unsigned long long>(repl.sim.missed_cycles()), step_swap, step_run, e.sw, e.inc, e.repl);
+              static_cast<unsigned long long>(repl.sim.missed_cycles()), step_swap, step_run, e.sw, e.inc, e.repl,
+              sw.stall_summary.c_str());
 }
 
 // The arms' real-time tick: 250 Hz. At 500 Hz this machine misses 0-6
