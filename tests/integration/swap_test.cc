@@ -835,16 +835,25 @@ TEST_F(ArmSwap, GatingThresholdToSvmInRealTime) {
   expect_realtime_swap("gating threshold -> SVM", base, repl, sw, 4, at, last, 500, 100);
 }
 
+// During contact. At the real-time tick the arm meets the bottle later than
+// in lock-step: expert0 is active from about 3.75 s on (skinwbc echo tau_cm),
+// not over 1.0-2.4 s. Requested at 2.6 s, the replacement's start-up (about
+// 0.5 s at normal priority), its 200-cycle warm-up (0.8 s at 250 Hz) and the
+// margin put the takeover at about 4.2 s, in that contact, and the
+// comparison up to D over its start. (Requested at 1.1 s or 0.3 s both
+// experts were compared while inactive: difference 0.)
 TEST_F(ArmSwap, ContactModelOldToRetrainedInRealTime) {
   const std::string graph = write_graph(*dir_, "cm_rt", arm_realtime(arm()));
   const double dt = arm_rt_dt();
-  const auto at = static_cast<std::uint64_t>(std::lround(1.1 / dt));
+  const auto at = static_cast<std::uint64_t>(std::lround(2.6 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(5.0 / dt));
   const RunRecord base = run_graph(graph, kDomainRealtime, *dir_);
   const RunRecord repl =
       run_graph(write_graph(*dir_, "cm_new_rt", arm_realtime(with_retrained_expert(arm()))), kDomainRealtime, *dir_);
   const RunRecord sw = run_graph(graph, kDomainRealtime, *dir_, retrained_expert_swap(), at);
   expect_realtime_swap("contact model old -> retrained", base, repl, sw, 4, at, last, 300, 100);
+  ASSERT_FALSE(sw.swaps.empty());
+  EXPECT_GT(sw.swaps.front().diff_max, 0.0) << "the two models were compared while the expert was active";
 }
 
 }  // namespace
