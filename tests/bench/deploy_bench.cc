@@ -19,10 +19,12 @@
 #include <map>
 #include <numeric>
 #include <thread>
+#include <vector>
 
 #include "components/launcher/events.h"
 #include "components/launcher/graph_edit.h"
 #include "components/launcher/supervisor.h"
+#include "components/runtime/inbox.h"
 #include "components/runtime/types.h"
 #include "tests/support/stall_probe.h"
 
@@ -226,10 +228,31 @@ int bench_realtime(double duration) {
   // are the machine's (tests/support/stall_probe.h).
   test::StallProbe probe({0, 1}, std::chrono::microseconds(250), std::chrono::microseconds(300));
   launcher::Supervisor sup(so);
+  // Every state the sim publishes says which command it applied over the
+  // step before it: a state without a fresh command is a cycle missed at a
+  // tick, and its step either overlapped a platform stall or did not.
+  struct Tick {
+    std::uint64_t cycle;
+    std::int64_t stamp_ns;
+    bool fresh;
+  };
+  std::vector<Tick> ticks;
+  ticks.reserve(static_cast<std::size_t>(duration * 1000) + 1000);
+  auto state_in = std::make_unique<runtime::Inbox<msg::JointState, 4096>>(sup.runner().participant(), "joint_state",
+                                                                          runtime::qos::kControl);
+  msg::JointState st{};
+  auto drain = [&] {
+    std::int64_t arrival = 0;
+    while (state_in->take(st, arrival)) {
+      const bool fresh = st.command_cycle() != msg::kNoCommand && st.command_cycle() + 1 >= st.cycle();
+      ticks.push_back({st.cycle(), st.stamp_ns(), fresh});
+    }
+  };
   sup.up();
   const std::uint64_t half = static_cast<std::uint64_t>(duration * 1000 / 2);
   std::uint64_t missed_before = 0;
   while (sup.step(std::chrono::milliseconds(2))) {
+    drain();
     const auto* s = sup.runner().status("sim");
     if (s != nullptr && s->cycle() >= half) {
       missed_before = s->missed_cycles();
@@ -240,12 +263,13 @@ int bench_realtime(double duration) {
   req.target = "id_model";
   req.set = {{"mass_scale", "1.0"}};
   sup.begin_swap(req);
-  while (sup.swapping() && sup.step(std::chrono::milliseconds(2))) {
-  }
+  while (sup.swapping() && sup.step(std::chrono::milliseconds(2))) drain();
   const std::uint64_t missed_after_swap = sup.runner().status("sim")->missed_cycles();
-  while (!sup.sim_finished() && sup.step(std::chrono::milliseconds(5))) {
+  while (!sup.sim_finished() && sup.step(std::chrono::milliseconds(2))) drain();
+  for (int i = 0; i < 30; ++i) {
+    sup.step(std::chrono::milliseconds(10));
+    drain();
   }
-  for (int i = 0; i < 30; ++i) sup.step(std::chrono::milliseconds(10));
   const auto* sim = sup.runner().status("sim");
   const auto& o = sup.swaps().back();
   std::printf("real time, 1 kHz, %.0f s, arm PD+ID, ID model swapped live at %.0f s:\n", duration, duration / 2);
@@ -259,6 +283,22 @@ int bench_realtime(double duration) {
               static_cast<unsigned long long>(missed_after_swap - missed_before),
               static_cast<unsigned long long>(sim->late_inputs()), sim->latency_us_p99());
   probe.stop();
+  std::sort(ticks.begin(), ticks.end(), [](const Tick& a, const Tick& b) { return a.cycle < b.cycle; });
+  std::uint64_t states = 0, stale = 0, in_stall = 0;
+  for (std::size_t i = 1; i < ticks.size(); ++i) {
+    if (ticks[i].cycle == 0) continue;  // cycle 0, re-sent until the first command
+    ++states;
+    if (ticks[i].fresh) continue;
+    ++stale;
+    // The step: from the state before (or two ticks back, if it is missing).
+    const std::int64_t from =
+        ticks[i - 1].cycle + 1 == ticks[i].cycle ? ticks[i - 1].stamp_ns : ticks[i].stamp_ns - 2'000'000;
+    if (probe.overlapping(from, ticks[i].stamp_ns) != nullptr) ++in_stall;
+  }
+  std::printf("  states without a fresh command (no new command at the tick, or a late one): %llu of %llu, %llu of "
+              "them in a step the platform stalled\n",
+              static_cast<unsigned long long>(stale), static_cast<unsigned long long>(states),
+              static_cast<unsigned long long>(in_stall));
   std::printf("  platform stalls (no thread of ours could run for over 0.3 ms): %s\n", probe.summary().c_str());
   sup.down("bench");
   launcher::clean_stale_shm();

@@ -128,7 +128,10 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
   launcher::SupervisorOptions so;
   so.graph_path = graph;
   so.domain = domain;
-  so.run_dir = dir.path() + "/run-" + std::to_string(std::hash<std::string>{}(graph) % 100000);
+  // A swap run of a graph gets its own directory: the component logs of
+  // the run without the swap stay beside it.
+  so.run_dir =
+      dir.path() + "/run-" + std::to_string(std::hash<std::string>{}(graph) % 100000) + (req ? "-swap" : "");
   launcher::Supervisor sup(so);
   auto& part = sup.runner().participant();
   // On the heap: 8192 samples each are megabytes.
