@@ -95,16 +95,20 @@ void BalanceController::reset(const Eigen::Vector2d& base_velocity) {
   base_velocity_ = base_velocity;
 }
 
-void BalanceController::update(const BalanceInput& in, BalanceOutput& out) {
+void check_pendulum_input(const BalanceInput& in) {
   require_finite(in.com_reference, "BalanceInput.com_reference");
   require_finite(in.com, "BalanceInput.com");
   require_finite(in.com_velocity, "BalanceInput.com_velocity");
-  require_finite(in.cop, "BalanceInput.cop");
   if (!(in.com.z() > 0.0)) {
     std::ostringstream os;
     os << "BalanceInput.com: expected the COM above the floor (z > 0), got z = " << in.com.z();
     throw std::invalid_argument(os.str());
   }
+}
+
+void BalanceController::update(const BalanceInput& in, BalanceOutput& out) {
+  check_pendulum_input(in);
+  require_finite(in.cop, "BalanceInput.cop");
 
   // 1. Model state (Yamane sec. III-A, Fig. 3): angles from the COM relative to the COP.
   const Eigen::Vector3d d(in.com.x() - in.cop.x(), in.com.y() - in.cop.y(), in.com.z());

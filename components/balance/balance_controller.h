@@ -86,6 +86,12 @@ struct BalanceInput {
   Eigen::Vector2d cop = Eigen::Vector2d::Zero();            ///< measured (or previous desired) COP, m
 };
 
+/// Throws std::invalid_argument naming the field unless the COM, its
+/// velocity and the reference COM of `in` are finite and the COM is above
+/// the floor: the pendulum a controller is built on and updated with
+/// (update() checks this, and the COP). Allocates only when it throws.
+void check_pendulum_input(const BalanceInput& in);
+
 struct BalanceOutput {
   Eigen::Vector2d cop_desired = Eigen::Vector2d::Zero();  ///< base position after dt (clamped), m
   Eigen::Vector3d com_predicted = Eigen::Vector3d::Zero();  ///< the model's COM after dt, m

@@ -89,7 +89,15 @@ int main(int argc, char** argv) {
     msg::BalanceCommand cmd{};
     Eigen::Vector2d cop = Eigen::Vector2d::Zero();
     std::uint64_t refused = 0;
-    const char* why = "";
+    // A sample refused: counted, and said on stderr the first time and
+    // every 1000th (called while the exception saying why is alive).
+    auto refuse = [&](std::uint64_t cycle, const char* why) {
+      node.count_rejected();
+      if (++refused == 1 || refused % 1000 == 0) {
+        std::fprintf(stderr, "balance: cycle %llu refused (%llu so far): %s\n", static_cast<unsigned long long>(cycle),
+                     static_cast<unsigned long long>(refused), why);
+      }
+    };
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
         node.tick();
@@ -114,19 +122,15 @@ int main(int argc, char** argv) {
       }
       Eigen::Vector2d measured;
       const bool have_measured = measured_cop(d, measured);
-      bool ok = true;
-      if (!ctl && !(bi.com.allFinite() && bi.com_velocity.allFinite() && bi.com_reference.allFinite() &&
-                    bi.com.z() > 0.0)) {
-        // No pendulum to build from this sample (a replacement joining a
-        // shaking stance sees one now and then): refuse it, wait for the next.
-        node.count_rejected();
-        if (++refused == 1 || refused % 1000 == 0) {
-          std::fprintf(stderr, "balance: cycle %llu refused before the first command (%llu so far): COM (%g, %g, "
-                       "%g) is no pendulum (expected finite, z > 0)\n",
-                       static_cast<unsigned long long>(d.cycle()), static_cast<unsigned long long>(refused),
-                       bi.com.x(), bi.com.y(), bi.com.z());
+      if (!ctl) {
+        try {
+          balance::check_pendulum_input(bi);
+        } catch (const std::invalid_argument& e) {
+          // No pendulum to build from this sample (a replacement joining a
+          // shaking stance sees one now and then): refused, wait for the next.
+          refuse(d.cycle(), e.what());
+          continue;
         }
-        continue;
       }
       if (!ctl && !cop_measured && out->role() == runtime::SwapRole::kShadow &&
           out->incumbent_at(d.cycle() - 1) == nullptr) {
@@ -163,19 +167,9 @@ int main(int argc, char** argv) {
         cop = bo.cop_desired;
       } catch (const std::invalid_argument& e) {
         if (!ctl) throw;  // a valid first sample it cannot balance: a configuration error
-        ok = false;
-        why = e.what();
+        refuse(d.cycle(), e.what());  // the previous command goes out again
       } catch (const std::runtime_error& e) {
-        ok = false;
-        why = e.what();
-      }
-      if (!ok) {  // the previous command goes out again
-        node.count_rejected();
-        if (++refused == 1 || refused % 1000 == 0) {
-          std::fprintf(stderr, "balance: cycle %llu refused (%llu so far): %s\n",
-                       static_cast<unsigned long long>(d.cycle()),
-                       static_cast<unsigned long long>(refused), why);
-        }
+        refuse(d.cycle(), e.what());
       }
       cmd.cop({cop.x(), cop.y()});
       cmd.com_reference({bi.com_reference.x(), bi.com_reference.y(), bi.com_reference.z()});

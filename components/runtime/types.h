@@ -19,6 +19,13 @@ inline constexpr unsigned kMaxContacts = SKINWBC_MAX_CONTACTS;
 inline constexpr unsigned kEstimateDegenerate = 1u;  // DynamicsTerms::flags
 inline constexpr unsigned kModelEstimating = 2u;     // DynamicsTerms::flags: h, COM offset not yet estimated
 inline constexpr unsigned kWboFallback = 1u;         // ContactForces::flags
+
+/// Whether the sim applied, over the step before state `s`, the command of
+/// the cycle before (JointState::command_cycle); if not, `s` ends a cycle
+/// without a fresh command: a missed cycle, or one answered late.
+inline bool fresh_command(const JointState& s) {
+  return s.command_cycle() != kNoCommand && s.command_cycle() + 1 >= s.cycle();
+}
 }  // namespace skinwbc::msg
 
 namespace skinwbc::runtime {

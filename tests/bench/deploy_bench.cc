@@ -226,7 +226,7 @@ int bench_realtime(double duration) {
   so.domain = g_domain;
   // The platform's own stalls over the same run: the misses they explain
   // are the machine's (tests/support/stall_probe.h).
-  test::StallProbe probe({0, 1}, std::chrono::microseconds(250), std::chrono::microseconds(300));
+  test::StallProbe probe({0, 1});
   launcher::Supervisor sup(so);
   // Every state the sim publishes says which command it applied over the
   // step before it: a state without a fresh command is a cycle missed at a
@@ -244,8 +244,7 @@ int bench_realtime(double duration) {
   auto drain = [&] {
     std::int64_t arrival = 0;
     while (state_in->take(st, arrival)) {
-      const bool fresh = st.command_cycle() != msg::kNoCommand && st.command_cycle() + 1 >= st.cycle();
-      ticks.push_back({st.cycle(), st.stamp_ns(), fresh});
+      ticks.push_back({st.cycle(), st.stamp_ns(), msg::fresh_command(st)});
     }
   };
   sup.up();

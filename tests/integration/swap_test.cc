@@ -52,10 +52,6 @@ namespace {
 constexpr int kDomainArm = 140;
 constexpr int kDomainHumanoid = 141;
 constexpr int kDomainRealtime = 142;
-// The stall probe of the real-time runs: it wakes every 250 us on each CPU;
-// a wake-up more than 300 us late is a stall (its p99 is 50-100 us here).
-constexpr std::chrono::microseconds kProbePeriod{250};
-constexpr std::chrono::microseconds kStallThreshold{300};
 // The real-time tick of the Calandra graph (250 Hz): see arm_realtime.
 constexpr double kArmRealtimeDt = 0.004;
 
@@ -115,6 +111,7 @@ struct RunRecord {
   std::vector<test::StallProbe::Stall> stalls;
   std::string stall_summary;
   std::vector<launcher::Event> events;
+  std::string run_dir;  // the supervisor's: component logs in run_dir/log/
 };
 
 /// Run `graph` to its end under a Supervisor; at sim cycle `swap_at` (if
@@ -132,6 +129,7 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
   // the run without the swap stay beside it.
   so.run_dir =
       dir.path() + "/run-" + std::to_string(std::hash<std::string>{}(graph) % 100000) + (req ? "-swap" : "");
+  run.run_dir = so.run_dir;
   launcher::Supervisor sup(so);
   auto& part = sup.runner().participant();
   // On the heap: 8192 samples each are megabytes.
@@ -147,7 +145,7 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
   // The real-time runs (their own domain) watch both CPUs for the
   // platform's stalls, to tell a cycle missed in one from one we caused.
   std::optional<test::StallProbe> probe;
-  if (domain == kDomainRealtime) probe.emplace(std::vector<int>{0, 1}, kProbePeriod, kStallThreshold);
+  if (domain == kDomainRealtime) probe.emplace(std::vector<int>{0, 1});
   auto drain = [&] {
     std::int64_t t = 0;
     msg::TorqueCommand c{};
@@ -264,32 +262,29 @@ Tracking expect_tracking_no_worse(const RunRecord& inc, const RunRecord& repl, c
   return t;
 }
 
-/// The log a swap's failure names ("... (see DIR/log/X.log)"), for the
-/// test's output: the test's directory is gone by the time anyone looks.
-std::string log_named_in(const std::string& why) {
-  const auto a = why.find("(see ");
-  const auto b = why.find(".log)", a);
-  if (a == std::string::npos || b == std::string::npos) return "";
-  const std::string path = why.substr(a + 5, b + 4 - (a + 5));
+/// The log of `r`'s swap replacement, for a failed swap's message: the
+/// test's directory is gone by the time anyone looks.
+std::string replacement_log(const RunRecord& r) {
+  if (r.swaps.empty()) return "";
+  const std::string path = r.run_dir + "/log/" + r.swaps.front().replacement + ".log";
   std::ifstream f(path);
   std::stringstream ss;
   ss << f.rdbuf();
   return "\n--- " + path + " ---\n" + ss.str();
 }
 
-/// Events of `r` that say a component fell behind or a consumer served
-/// without one of its inputs (supervisor: deadline missed, degraded).
-std::size_t falling_behind(const RunRecord& r) {
-  return static_cast<std::size_t>(std::count_if(r.events.begin(), r.events.end(), [](const launcher::Event& e) {
-    return e.kind == launcher::EventKind::kDeadlineMissed || e.kind == launcher::EventKind::kDegraded;
-  }));
+/// An event that says a component fell behind or a consumer served without
+/// one of its inputs (supervisor: deadline missed, degraded).
+bool falls_behind(const launcher::Event& e) {
+  return e.kind == launcher::EventKind::kDeadlineMissed || e.kind == launcher::EventKind::kDegraded;
 }
-
+std::size_t falling_behind(const RunRecord& r) {
+  return static_cast<std::size_t>(std::count_if(r.events.begin(), r.events.end(), falls_behind));
+}
 std::string event_list(const RunRecord& r) {
   std::string out;
   for (const auto& e : r.events) {
-    if (e.kind != launcher::EventKind::kDeadlineMissed && e.kind != launcher::EventKind::kDegraded) continue;
-    out += "\n  cycle " + std::to_string(e.cycle) + " " + e.component + ": " + e.text;
+    if (falls_behind(e)) out += "\n  cycle " + std::to_string(e.cycle) + " " + e.component + ": " + e.text;
   }
   return out;
 }
@@ -301,7 +296,7 @@ void expect_clean_swap(const char* what, const RunRecord& inc, const RunRecord& 
   SCOPED_TRACE(what);
   ASSERT_EQ(sw.swaps.size(), 1u);
   const auto& o = sw.swaps.front();
-  ASSERT_TRUE(o.done) << o.why << log_named_in(o.why);
+  ASSERT_TRUE(o.done) << o.why << replacement_log(sw);
   const std::uint64_t K = o.takeover_cycle;
   // No missed cycle.
   for (const RunRecord* r : {&inc, &repl, &sw}) {
@@ -613,13 +608,6 @@ GraphEdit realtime(GraphEdit e, double dt, int duration_s,
   return e;
 }
 
-/// Whether the command the sim applied over the step before state `s` was
-/// that of the cycle before: if not, `s` is a cycle without a fresh command.
-bool fresh(const msg::JointState& s) {
-  const std::uint64_t applied = s.command_cycle();
-  return applied != msg::kNoCommand && applied + 1 >= s.cycle();
-}
-
 /// The platform stall of `r` that overlaps the step before state `it`:
 /// from the state before it was published (or two ticks before, if that
 /// one is not recorded) to this one. nullptr if none.
@@ -632,10 +620,7 @@ const test::StallProbe::Stall* stall_in_step(const RunRecord& r,
   } else if (auto n = std::next(it); n != r.state.end()) {
     from = to - 2 * (n->second.stamp_ns() - to) / static_cast<std::int64_t>(n->first - it->first);
   }
-  for (const auto& s : r.stalls) {
-    if (s.begin_ns <= to && s.end_ns >= from) return &s;
-  }
-  return nullptr;
+  return test::StallProbe::first_overlapping(r.stalls, from, to);
 }
 
 /// The states of `r` in [from, to] without a fresh command: `n` in all,
@@ -651,7 +636,7 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
   Stale st;
   for (auto it = r.state.lower_bound(std::max<std::uint64_t>(from, 1)); it != r.state.end() && it->first <= to;
        ++it) {
-    if (fresh(it->second)) continue;
+    if (msg::fresh_command(it->second)) continue;
     ++st.n;
     const auto* stall = stall_in_step(r, it);
     if (stall != nullptr) ++st.in_stall;
@@ -702,7 +687,7 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   SCOPED_TRACE(what);
   ASSERT_EQ(sw.swaps.size(), 1u);
   const auto& o = sw.swaps.front();
-  ASSERT_TRUE(o.done) << o.why << log_named_in(o.why);
+  ASSERT_TRUE(o.done) << o.why << replacement_log(sw);
   const std::uint64_t K = o.takeover_cycle;
   EXPECT_EQ(sw.replacement.swap_role(), static_cast<unsigned>(runtime::SwapRole::kLive));
   const std::uint64_t from = requested_at, to = std::min<std::uint64_t>(K + after, last - 1);
@@ -712,7 +697,7 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   for (std::uint64_t k = K - 2; holds_rate && k <= K + 2; ++k) {
     auto it = sw.state.find(k);
     ASSERT_NE(it, sw.state.end()) << "no state recorded at cycle " << k << ", around the takeover " << K;
-    EXPECT_TRUE(fresh(it->second)) << "no fresh command at cycle " << k << ", around the takeover " << K;
+    EXPECT_TRUE(msg::fresh_command(it->second)) << "no fresh command at cycle " << k << ", around the takeover " << K;
   }
   const Stale stale = stale_between(sw, from, to);
   const Stale base_w = stale_between(base, from, to), repl_w = stale_between(repl, from, to);

@@ -95,8 +95,9 @@ void StallProbe::stop() {
   std::sort(all_.begin(), all_.end(), [](const Stall& a, const Stall& b) { return a.begin_ns < b.begin_ns; });
 }
 
-const StallProbe::Stall* StallProbe::overlapping(std::int64_t from_ns, std::int64_t to_ns) const {
-  for (const Stall& s : all_) {
+const StallProbe::Stall* StallProbe::first_overlapping(const std::vector<Stall>& stalls, std::int64_t from_ns,
+                                                        std::int64_t to_ns) {
+  for (const Stall& s : stalls) {
     if (s.begin_ns <= to_ns && s.end_ns >= from_ns) return &s;
   }
   return nullptr;

@@ -27,10 +27,16 @@ class StallProbe {
     std::int64_t end_ns = 0;    // the late wake-up
   };
 
+  /// What the real-time tests and the benchmark use: a wake-up every
+  /// 250 µs; more than 300 µs late is a stall (its p99 here is 50-100 µs).
+  static constexpr std::chrono::microseconds kPeriod{250};
+  static constexpr std::chrono::microseconds kThreshold{300};
+
   /// Starts one probe thread per CPU in `cpus`; throws std::runtime_error
   /// if a thread cannot be pinned or given SCHED_FIFO 99 (needs root or
   /// CAP_SYS_NICE, as the real-time graphs do).
-  StallProbe(std::vector<int> cpus, std::chrono::microseconds period, std::chrono::microseconds threshold);
+  StallProbe(std::vector<int> cpus, std::chrono::microseconds period = kPeriod,
+             std::chrono::microseconds threshold = kThreshold);
   ~StallProbe();
   StallProbe(const StallProbe&) = delete;
   StallProbe& operator=(const StallProbe&) = delete;
@@ -40,7 +46,11 @@ class StallProbe {
   /// Every stall seen, in order of their end on each CPU. After stop().
   const std::vector<Stall>& stalls() const { return all_; }
   /// The first stall that overlaps [from_ns, to_ns], or nullptr. After stop().
-  const Stall* overlapping(std::int64_t from_ns, std::int64_t to_ns) const;
+  const Stall* overlapping(std::int64_t from_ns, std::int64_t to_ns) const {
+    return first_overlapping(all_, from_ns, to_ns);
+  }
+  /// The same over stalls kept after the probe is gone.
+  static const Stall* first_overlapping(const std::vector<Stall>& stalls, std::int64_t from_ns, std::int64_t to_ns);
   std::uint64_t wakeups() const { return wakeups_; }
   /// The latest wake-up past its deadline, on any CPU (ns).
   std::int64_t max_late_ns() const { return max_late_ns_; }

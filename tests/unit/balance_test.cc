@@ -571,6 +571,13 @@ TEST(BalanceController, BadConfigAndInputThrow) {
   // A rejected input leaves the output and the controller's state as they were.
   EXPECT_EQ(out.cop_desired, good.cop_desired);
   EXPECT_TRUE(out.cop_desired.allFinite());
+  // The same pendulum checks, alone (balance_main, before a controller is
+  // built from a sample); the COP is not the pendulum's and is not checked.
+  in.com_reference.x() = 0;
+  in.cop.x() = NAN;
+  expect_throw_with([&] { check_pendulum_input(in); }, "BalanceInput.com: expected the COM above the floor");
+  in.com.z() = 0.85;
+  EXPECT_NO_THROW(check_pendulum_input(in));
 }
 
 }  // namespace
