@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -202,7 +203,7 @@ int bench_failover() {
   return 0;
 }
 
-int bench_realtime(double duration) {
+int bench_realtime(double duration, int probe_us) {
   // The ID-model graph on the wall clock at 1 kHz, pinned as
   // deploy/arm_pd_realtime.xml pins it: the sim alone on CPU 0 at FIFO 60,
   // the rest on CPU 1. In the middle, the ID model is swapped live for one
@@ -225,8 +226,10 @@ int bench_realtime(double duration) {
                          "realtime");
   so.domain = g_domain;
   // The platform's own stalls over the same run: the misses they explain
-  // are the machine's (tests/support/stall_probe.h).
-  test::StallProbe probe({0, 1});
+  // are the machine's (tests/support/stall_probe.h). --probe-us 0 runs
+  // without it, to see what the probe itself costs the loop.
+  std::optional<test::StallProbe> probe;
+  if (probe_us > 0) probe.emplace(std::vector<int>{0, 1}, std::chrono::microseconds(probe_us));
   launcher::Supervisor sup(so);
   // Every state the sim publishes says which command it applied over the
   // step before it: a state without a fresh command is a cycle missed at a
@@ -281,7 +284,7 @@ int bench_realtime(double duration) {
               static_cast<unsigned long long>(missed_before),
               static_cast<unsigned long long>(missed_after_swap - missed_before),
               static_cast<unsigned long long>(sim->late_inputs()), sim->latency_us_p99());
-  probe.stop();
+  if (probe) probe->stop();
   std::sort(ticks.begin(), ticks.end(), [](const Tick& a, const Tick& b) { return a.cycle < b.cycle; });
   std::uint64_t states = 0, stale = 0, in_stall = 0;
   for (std::size_t i = 1; i < ticks.size(); ++i) {
@@ -292,13 +295,18 @@ int bench_realtime(double duration) {
     // The step: from the state before (or two ticks back, if it is missing).
     const std::int64_t from =
         ticks[i - 1].cycle + 1 == ticks[i].cycle ? ticks[i - 1].stamp_ns : ticks[i].stamp_ns - 2'000'000;
-    if (probe.overlapping(from, ticks[i].stamp_ns) != nullptr) ++in_stall;
+    if (probe && probe->overlapping(from, ticks[i].stamp_ns) != nullptr) ++in_stall;
   }
   std::printf("  states without a fresh command (no new command at the tick, or a late one): %llu of %llu, %llu of "
               "them in a step the platform stalled\n",
               static_cast<unsigned long long>(stale), static_cast<unsigned long long>(states),
               static_cast<unsigned long long>(in_stall));
-  std::printf("  platform stalls (no thread of ours could run for over 0.3 ms): %s\n", probe.summary().c_str());
+  if (probe) {
+    std::printf("  platform stalls (no thread of ours could run for over 0.3 ms; probe every %d us): %s\n", probe_us,
+                probe->summary().c_str());
+  } else {
+    std::printf("  platform stalls: not watched (--probe-us 0), so none is told apart\n");
+  }
   sup.down("bench");
   launcher::clean_stale_shm();
   return 0;
@@ -321,12 +329,16 @@ int main(int argc, char** argv) {
   auto* fo = app.add_subcommand("failover", "kill -9 to noticed and to active again, per humanoid component");
   auto* rt = app.add_subcommand("realtime", "missed cycles over a real-time run at 1 kHz with a swap in the middle");
   rt->add_option("--duration", duration, "seconds")->check(CLI::PositiveNumber);
+  int probe_us = static_cast<int>(test::StallProbe::kPeriod.count());
+  rt->add_option("--probe-us", probe_us,
+                 "stall probe period, us (0: no probe; each wake-up costs the loop's CPUs about 12 us here)")
+      ->check(CLI::Range(0, 100000));
   CLI11_PARSE(app, argc, argv);
   try {
     if (*up) return bench_up(reps);
     if (*sw) return bench_swap(reps);
     if (*fo) return bench_failover();
-    if (*rt) return bench_realtime(duration);
+    if (*rt) return bench_realtime(duration, probe_us);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skinwbc_deploy_bench: %s\n", e.what());
     return 1;

@@ -4,12 +4,13 @@
 # optimizer, five processes on DDS), measured on this machine:
 #   1. lock-step: sim steps per wall-clock second over 10 s of sim time at
 #      500 Hz (dt 2 ms), i.e. the graph's real-time factor x 500;
-#   2. real time at 500 Hz and at 1 kHz for RT_DURATION s each: missed
+#   2. real time at 500 Hz and at 1 kHz (and, as part rt400, at 400 Hz,
+#      the real-time swap test's rate) for RT_DURATION s each: missed
 #      cycles, late commands, sensor-to-command latency, pinned and
 #      SCHED_FIFO (see rt_graph).
 # Usage: tests/bench/humanoid_loop_bench.sh [build-dir]   (default: build)
-# Environment: PARTS (default "lockstep rt500 rt1000"), RT_DURATION (60).
-# DDS domains 96-98: clear of the test suite's 17-53.
+# Environment: PARTS (default "lockstep rt500 rt1000"; also rt400), RT_DURATION (60).
+# DDS domains 95-98: clear of the test suite's 17-53.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin=${1:-build}/bin
@@ -79,7 +80,8 @@ for p in $parts; do
     lockstep) lockstep ;;
     rt500) realtime 0.002 97 "500 Hz" ;;
     rt1000) realtime 0.001 98 "1 kHz" ;;
-    *) echo "humanoid_loop_bench: unknown part '$p' (lockstep rt500 rt1000)" >&2; exit 2 ;;
+    rt400) realtime 0.0025 95 "400 Hz" ;;
+    *) echo "humanoid_loop_bench: unknown part '$p' (lockstep rt500 rt1000 rt400)" >&2; exit 2 ;;
   esac
   echo
 done

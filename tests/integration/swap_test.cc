@@ -26,10 +26,13 @@
 #include <tinyxml2.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 #include "components/launcher/graph_edit.h"
@@ -116,6 +119,20 @@ struct RunRecord {
 
 /// Run `graph` to its end under a Supervisor; at sim cycle `swap_at` (if
 /// `req`) start the swap.
+/// The stall probe's period: StallProbe::kPeriod (1 ms), or
+/// SKINWBC_TEST_STALL_PROBE_US to see what a busier probe costs the loop.
+std::chrono::microseconds stall_probe_period() {
+  const char* env = std::getenv("SKINWBC_TEST_STALL_PROBE_US");
+  if (env == nullptr) return test::StallProbe::kPeriod;
+  char* end = nullptr;
+  const long us = std::strtol(env, &end, 10);
+  if (end == env || *end != '\0' || us <= 0 || us > 100000) {
+    throw std::invalid_argument(std::string("SKINWBC_TEST_STALL_PROBE_US: expected a period in us, 1-100000, got '") +
+                                env + "'");
+  }
+  return std::chrono::microseconds(us);
+}
+
 RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& dir,
               const std::optional<launcher::SwapRequest>& req = std::nullopt, std::uint64_t swap_at = 0) {
   struct CleanShm {
@@ -145,7 +162,7 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
   // The real-time runs (their own domain) watch both CPUs for the
   // platform's stalls, to tell a cycle missed in one from one we caused.
   std::optional<test::StallProbe> probe;
-  if (domain == kDomainRealtime) probe.emplace(std::vector<int>{0, 1});
+  if (domain == kDomainRealtime) probe.emplace(std::vector<int>{0, 1}, stall_probe_period());
   auto drain = [&] {
     std::int64_t t = 0;
     msg::TorqueCommand c{};

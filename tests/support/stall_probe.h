@@ -28,8 +28,15 @@ class StallProbe {
   };
 
   /// What the real-time tests and the benchmark use: a wake-up every
-  /// 250 µs; more than 300 µs late is a stall (its p99 here is 50-100 µs).
-  static constexpr std::chrono::microseconds kPeriod{250};
+  /// 1 ms; more than 300 µs late is a stall (its p99 here is 50-100 µs).
+  /// Every stall longer than period + threshold (1.3 ms) is seen; a
+  /// shorter one of length L with a chance of (L - 0.3 ms) / 1 ms. The
+  /// probe is not free: on this VM a wake-up costs about 12 µs of CPU, and
+  /// each one preempts whatever of ours runs there. At 250 µs (5 % of each
+  /// CPU) it multiplied the humanoid graph's missed cycles at 400 Hz by two
+  /// to three, so the instrument made most of what it measured; at 1 ms
+  /// its share is about a quarter (docs/PERFORMANCE.md, "The stall probe").
+  static constexpr std::chrono::microseconds kPeriod{1000};
   static constexpr std::chrono::microseconds kThreshold{300};
 
   /// Starts one probe thread per CPU in `cpus`; throws std::runtime_error
