@@ -33,9 +33,9 @@ class StallProbe {
   /// shorter one of length L with a chance of (L - 0.3 ms) / 1 ms. The
   /// probe is not free: on this VM a wake-up costs about 12 µs of CPU, and
   /// each one preempts whatever of ours runs there. At 250 µs (5 % of each
-  /// CPU) it multiplied the humanoid graph's missed cycles at 400 Hz by two
-  /// to three, so the instrument made most of what it measured; at 1 ms
-  /// its share is about a quarter (docs/PERFORMANCE.md, "The stall probe").
+  /// CPU) it doubled the humanoid graph's missed cycles at 400 Hz, so half
+  /// of what the instrument measured was its own; at 1 ms it adds about
+  /// 40 % (docs/PERFORMANCE.md, "The stall probe").
   static constexpr std::chrono::microseconds kPeriod{1000};
   static constexpr std::chrono::microseconds kThreshold{300};
 
