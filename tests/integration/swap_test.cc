@@ -117,6 +117,9 @@ struct RunRecord {
   std::string stall_summary;
   std::vector<launcher::Event> events;
   std::string run_dir;  // the supervisor's: component logs in run_dir/log/
+  // The humanoid's pelvis height (sim truth): first seen and lowest; < 0
+  // if the graph publishes no humanoid_truth.
+  double pelvis_z0 = -1.0, pelvis_min_z = -1.0;
 };
 
 /// The stall probe's period: StallProbe::kPeriod (1 ms), or
@@ -158,6 +161,8 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
                                                                             runtime::qos::kControl);
   auto ref_inbox = std::make_unique<runtime::Inbox<msg::ReferenceSample, 8192>>(part, "reference",
                                                                                runtime::qos::kControl);
+  auto truth_inbox = std::make_unique<runtime::Inbox<msg::HumanoidTruth, 1024>>(part, "humanoid_truth",
+                                                                               runtime::qos::kControl);
   auto& cmd_in = *cmd_inbox;
   auto& state_in = *state_inbox;
   auto& ref_in = *ref_inbox;
@@ -176,6 +181,12 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
     }
     msg::ReferenceSample r{};
     while (ref_in.take(r, t)) run.ref.emplace(r.cycle(), r);
+    msg::HumanoidTruth h{};
+    while (truth_inbox->take(h, t)) {
+      const double z = h.base_position()[2];
+      if (run.pelvis_z0 < 0) run.pelvis_z0 = run.pelvis_min_z = z;
+      run.pelvis_min_z = std::min(run.pelvis_min_z, z);
+    }
   };
   const auto t0 = std::chrono::steady_clock::now();
   sup.up();
@@ -264,6 +275,9 @@ CommandDiff compare_commands(const RunRecord& a, const RunRecord& b, std::size_t
   return d;
 }
 
+/// How far the humanoid's pelvis may sink below its start in a swap run, m.
+constexpr double kPelvisSagLimit = 0.05;
+
 /// Tracking no worse than the worse of the two runs without a swap, within
 /// 5 %. Before K the run is the incumbent's, from K the replacement acts on
 /// a state the incumbent's history made: the run is a mix of the two, and
@@ -278,6 +292,16 @@ Tracking expect_tracking_no_worse(const RunRecord& inc, const RunRecord& repl, c
   const Tracking t{tracking_rms(sw, 100, n_joints), tracking_rms(inc, 100, n_joints),
                    tracking_rms(repl, 100, n_joints)};
   EXPECT_LE(t.sw, std::max(t.inc, t.repl) * 1.05);
+  // The humanoid stands through the swap whatever the runs without it did
+  // (one of them fell in real time once, tracking 0.874 rad, and the bound
+  // above alone let that swap run off): its pelvis stays within 5 cm of
+  // where it started, as supervision_test holds it through its kills.
+  if (sw.pelvis_z0 > 0) {
+    const auto sag = [](const RunRecord& r) { return r.pelvis_z0 > 0 ? r.pelvis_z0 - r.pelvis_min_z : -1.0; };
+    EXPECT_LT(sag(sw), kPelvisSagLimit) << "the humanoid sagged or fell in the swap run: its pelvis went " << sag(sw)
+                                        << " m below its start (incumbent alone " << sag(inc) << " m, replacement alone "
+                                        << sag(repl) << " m)";
+  }
   return t;
 }
 
@@ -769,6 +793,11 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               static_cast<unsigned long long>(base.sim.missed_cycles()),
               static_cast<unsigned long long>(repl.sim.missed_cycles()), step_swap, step_run, e.sw, e.inc, e.repl,
               sw.stall_summary.c_str());
+  if (sw.pelvis_z0 > 0) {
+    std::printf("real time, %s: pelvis at most %.1f mm below its start (incumbent alone %.1f, replacement alone %.1f)\n",
+                what, 1e3 * (sw.pelvis_z0 - sw.pelvis_min_z), 1e3 * (base.pelvis_z0 - base.pelvis_min_z),
+                1e3 * (repl.pelvis_z0 - repl.pelvis_min_z));
+  }
 }
 
 /// Runs the swap (`swap_run`) and checks it (`check`, expect_realtime_swap).
