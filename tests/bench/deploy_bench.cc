@@ -292,10 +292,10 @@ int bench_realtime(double duration, int probe_us) {
     ++states;
     if (ticks[i].fresh) continue;
     ++stale;
-    // The step: from the state before (or two ticks back, if it is missing).
-    const std::int64_t from =
-        ticks[i - 1].cycle + 1 == ticks[i].cycle ? ticks[i - 1].stamp_ns : ticks[i].stamp_ns - 2'000'000;
-    if (probe && probe->overlapping(from, ticks[i].stamp_ns) != nullptr) ++in_stall;
+    const std::int64_t prev = ticks[i - 1].cycle + 1 == ticks[i].cycle ? ticks[i - 1].stamp_ns : -1;
+    if (probe && test::StallProbe::in_step(probe->stalls(), prev, ticks[i].stamp_ns, 1'000'000) != nullptr) {
+      ++in_stall;
+    }
   }
   std::printf("  states without a fresh command (no new command at the tick, or a late one): %llu of %llu, %llu of "
               "them in a step the platform stalled\n",

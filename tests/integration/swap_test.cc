@@ -651,19 +651,14 @@ GraphEdit realtime(GraphEdit e, double dt, int duration_s,
   return e;
 }
 
-/// The platform stall of `r` that overlaps the step before state `it`:
-/// from the state before it was published (or two ticks before, if that
-/// one is not recorded) to this one. nullptr if none.
+/// The platform stall of `r` that overlaps the step before state `it`
+/// (StallProbe::in_step); nullptr if none.
 const test::StallProbe::Stall* stall_in_step(const RunRecord& r,
                                             std::map<std::uint64_t, msg::JointState>::const_iterator it) {
-  const std::int64_t to = it->second.stamp_ns();
-  std::int64_t from = to;
-  if (it != r.state.begin() && std::prev(it)->first + 1 == it->first) {
-    from = std::prev(it)->second.stamp_ns();
-  } else if (auto n = std::next(it); n != r.state.end()) {
-    from = to - 2 * (n->second.stamp_ns() - to) / static_cast<std::int64_t>(n->first - it->first);
-  }
-  return test::StallProbe::first_overlapping(r.stalls, from, to);
+  const bool prev = it != r.state.begin() && std::prev(it)->first + 1 == it->first;
+  const auto dt_ns = static_cast<std::int64_t>(it->second.sim_time() / static_cast<double>(it->first) * 1e9);
+  return test::StallProbe::in_step(r.stalls, prev ? std::prev(it)->second.stamp_ns() : -1, it->second.stamp_ns(),
+                                   dt_ns);
 }
 
 /// How much later after its tick state `it` was published than the

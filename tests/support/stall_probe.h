@@ -58,6 +58,14 @@ class StallProbe {
   }
   /// The same over stalls kept after the probe is gone.
   static const Stall* first_overlapping(const std::vector<Stall>& stalls, std::int64_t from_ns, std::int64_t to_ns);
+  /// The first stall that overlaps the step which ended when a state
+  /// stamped `stamp_ns` was published: from the state before it
+  /// (`prev_stamp_ns`; < 0 if that one was not recorded, and then from two
+  /// periods back). nullptr if none.
+  static const Stall* in_step(const std::vector<Stall>& stalls, std::int64_t prev_stamp_ns, std::int64_t stamp_ns,
+                              std::int64_t period_ns) {
+    return first_overlapping(stalls, prev_stamp_ns >= 0 ? prev_stamp_ns : stamp_ns - 2 * period_ns, stamp_ns);
+  }
   std::uint64_t wakeups() const { return wakeups_; }
   /// The latest wake-up past its deadline, on any CPU (ns).
   std::int64_t max_late_ns() const { return max_late_ns_; }

@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <thread>
+#include <vector>
 
 namespace {
 
@@ -58,6 +59,17 @@ TEST(StallProbe, ReportsACpuHeldFromItAsAStallCoveringThatTime) {
 TEST(StallProbe, RejectsANonsensePeriod) {
   EXPECT_THROW(StallProbe({0}, 0us, 100us), std::invalid_argument);
   EXPECT_THROW(StallProbe({}, 100us, 100us), std::invalid_argument);
+}
+
+// A step runs from the state before it to its own; without the state
+// before, from two periods back. A stall touching neither misses it.
+TEST(StallProbe, FindsTheStallInAStepFromTheStateBeforeOrTwoPeriodsBack) {
+  const std::vector<StallProbe::Stall> stalls = {{1, 1'000, 2'000}, {0, 9'000, 9'500}};
+  EXPECT_EQ(StallProbe::in_step(stalls, 500, 1'200, 1'000), &stalls[0]);   // begins inside the stall
+  EXPECT_EQ(StallProbe::in_step(stalls, 2'100, 3'000, 1'000), nullptr);    // after it
+  EXPECT_EQ(StallProbe::in_step(stalls, -1, 3'900, 1'000), &stalls[0]);    // from 1 900: the stall's tail
+  EXPECT_EQ(StallProbe::in_step(stalls, -1, 4'100, 1'000), nullptr);       // from 2 100
+  EXPECT_EQ(StallProbe::in_step(stalls, 8'000, 9'100, 1'000), &stalls[1]);
 }
 
 }  // namespace
