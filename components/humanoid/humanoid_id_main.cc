@@ -151,8 +151,8 @@ int main(int argc, char** argv) {
     if (ref_in) wait.attach(*ref_in);
     wait.attach(*health.events());  // the reference's producer dying wakes a waiting cycle
     msg::ReferenceSample last_ref{};
-    bool have_last_ref = false, degraded_now = false;
-    std::uint64_t degraded_cycles = 0;
+    bool have_last_ref = false;
+    runtime::DegradedServing degraded(node);
     // The IV-B window; moved if the first cycle comes after its start.
     double est_start = estimate_time - estimate_window, est_end = estimate_time;
     runtime::CycleBuffer<msg::FootWrenches> fts;
@@ -425,18 +425,12 @@ int main(int argc, char** argv) {
         last_ref = *ref;
         have_last_ref = true;
       }
-      if (ref_held) ++degraded_cycles;
-      if (ref_held != degraded_now) {
-        degraded_now = ref_held;
-        node.set_flags(degraded_now ? node.flags() | runtime::status_flags::kDegraded
-                                    : node.flags() & ~runtime::status_flags::kDegraded);
-        node.publish_status();
-      }
+      degraded.note(ref_held);
       const auto t1 = monotonic_ns();
       node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
     }
     std::printf("humanoid_id '%s': %llu cycles with the reference held\n", node.name().c_str(),
-                static_cast<unsigned long long>(degraded_cycles));
+                static_cast<unsigned long long>(degraded.cycles()));
     std::fflush(stdout);
   });
 }

@@ -189,6 +189,32 @@ class Node {
   msg::ComponentStatus status_{};
 };
 
+/// A consumer's degraded bookkeeping (docs/SUPERVISION.md): how many
+/// cycles it served without one of its inputs, in how many episodes, and
+/// the node's kDegraded flag, whose change is published the cycle it
+/// happens rather than a status period later. O(1), no allocation.
+class DegradedServing {
+ public:
+  explicit DegradedServing(Node& node) : node_(node) {}
+  /// This cycle was served degraded (true) or whole (false).
+  void note(bool degraded) {
+    if (degraded) ++cycles_;
+    if (degraded == now_) return;
+    now_ = degraded;
+    if (now_) ++episodes_;
+    node_.set_flags(now_ ? node_.flags() | status_flags::kDegraded : node_.flags() & ~status_flags::kDegraded);
+    node_.publish_status();
+  }
+  bool now() const { return now_; }
+  std::uint64_t cycles() const { return cycles_; }
+  std::uint64_t episodes() const { return episodes_; }
+
+ private:
+  Node& node_;
+  bool now_ = false;
+  std::uint64_t cycles_ = 0, episodes_ = 0;
+};
+
 /// Entry point of every component executable: returns the process exit code.
 int run_component(int argc, char** argv, const std::string& kind,
                   const std::function<void(Node&)>& body);

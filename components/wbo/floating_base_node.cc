@@ -200,8 +200,9 @@ void run_floating_base(runtime::Node& node) {
   wait.attach(*health.events());  // a producer's death wakes a waiting cycle
   runtime::PendingSample<msg::JointState> state;
   msg::ReferenceSample last_ref{};
-  bool have_last_ref = false, degraded_now = false, rejoined = false;
-  std::uint64_t degraded_cycles = 0, degraded_episodes = 0, held_cycles = 0;
+  bool have_last_ref = false, rejoined = false;
+  std::uint64_t held_cycles = 0;
+  runtime::DegradedServing serving(node);
   runtime::CycleBuffer<msg::BalanceCommand> bals;
   runtime::CycleBuffer<msg::ReferenceSample> refs;
   msg::BalanceCommand bal_sample{};
@@ -241,17 +242,8 @@ void run_floating_base(runtime::Node& node) {
     }
   };
 
-  constexpr unsigned kNoDyn = 1u, kNoBal = 2u, kNoRef = 4u;
-  auto note_degraded = [&](unsigned degraded) {
-    if (degraded != 0) ++degraded_cycles;
-    if ((degraded != 0) != degraded_now) {
-      degraded_now = degraded != 0;
-      if (degraded_now) ++degraded_episodes;
-      node.set_flags(degraded_now ? node.flags() | runtime::status_flags::kDegraded
-                                  : node.flags() & ~runtime::status_flags::kDegraded);
-      node.publish_status();  // the change is news now, not a status period later
-    }
-  };
+  // What a whole-dynamics cycle was served without.
+  constexpr unsigned kNoBal = 2u, kNoRef = 4u;
   // No dynamics: the posture PD about q⁰ with the last gains and the last
   // holding torque, on the sim's own joint state.
   auto serve_hold = [&](const msg::JointState& st) {
@@ -279,7 +271,7 @@ void run_floating_base(runtime::Node& node) {
     forces_out->write(cf);
     t_prev = st.sim_time();
     ++held_cycles;
-    note_degraded(kNoDyn);
+    serving.note(true);  // without dynamics: degraded by definition
     const auto t1 = monotonic_ns();
     node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
   };
@@ -498,13 +490,13 @@ void run_floating_base(runtime::Node& node) {
       last_ref = *r;
       have_last_ref = true;
     }
-    note_degraded(degraded);
+    serving.note(degraded != 0);
     const auto t1 = monotonic_ns();
     node.cycle_done(d.cycle(), d.sim_time(), t1 - t0, t1 - d.source_stamp_ns());
   }
   std::printf("wbo '%s': %llu cycles degraded in %llu episodes (%llu held without dynamics)\n",
-              node.name().c_str(), static_cast<unsigned long long>(degraded_cycles),
-              static_cast<unsigned long long>(degraded_episodes),
+              node.name().c_str(), static_cast<unsigned long long>(serving.cycles()),
+              static_cast<unsigned long long>(serving.episodes()),
               static_cast<unsigned long long>(held_cycles));
   std::fflush(stdout);
 }

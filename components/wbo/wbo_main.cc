@@ -177,8 +177,8 @@ int main(int argc, char** argv) {
     double last_served_time = 0.0;
     // Degraded service: the reference held, cycles counted, the status flag.
     msg::ReferenceSample last_ref{};
-    bool have_last_ref = false, degraded_now = false;
-    std::uint64_t degraded_cycles = 0, degraded_episodes = 0;
+    bool have_last_ref = false;
+    runtime::DegradedServing serving(node);
 
     while (node.ok()) {
       if (!wait.wait(std::chrono::milliseconds(100))) {
@@ -325,14 +325,7 @@ int main(int argc, char** argv) {
         fill_report(stats, st.cycle(), st.sim_time(), report);
         report_out->write(report);
       }
-      if (degraded != 0) ++degraded_cycles;
-      if ((degraded != 0) != degraded_now) {
-        degraded_now = degraded != 0;
-        if (degraded_now) ++degraded_episodes;
-        node.set_flags(degraded_now ? node.flags() | runtime::status_flags::kDegraded
-                                    : node.flags() & ~runtime::status_flags::kDegraded);
-        node.publish_status();  // the change is news now, not a status period later
-      }
+      serving.note(degraded != 0);
       if ((degraded & kNoRef) == 0) {
         last_ref = ref;
         have_last_ref = true;
@@ -351,8 +344,8 @@ int main(int argc, char** argv) {
       std::printf("wbo '%s': tracking error over %llu cycles (sim time %.3f s); %llu cycles degraded "
                   "in %llu episodes\n",
                   node.name().c_str(), static_cast<unsigned long long>(stats.samples()),
-                  report.sim_time(), static_cast<unsigned long long>(degraded_cycles),
-                  static_cast<unsigned long long>(degraded_episodes));
+                  report.sim_time(), static_cast<unsigned long long>(serving.cycles()),
+                  static_cast<unsigned long long>(serving.episodes()));
       std::printf("  %-16s %12s %12s %12s\n", "joint", "mean|e| deg", "rms deg", "max deg");
       for (std::size_t j = 0; j < n; ++j) {
         constexpr double kDeg = 180.0 / M_PI;
