@@ -150,8 +150,7 @@ int main(int argc, char** argv) {
     wait.attach(*ft_in);
     if (ref_in) wait.attach(*ref_in);
     wait.attach(*health.events());  // the reference's producer dying wakes a waiting cycle
-    msg::ReferenceSample last_ref{};
-    bool have_last_ref = false;
+    runtime::HeldInput<msg::ReferenceSample> held_ref;
     runtime::DegradedServing degraded(node);
     // The IV-B window; moved if the first cycle comes after its start.
     double est_start = estimate_time - estimate_window, est_end = estimate_time;
@@ -213,12 +212,10 @@ int main(int argc, char** argv) {
       const msg::ReferenceSample* ref = nullptr;
       bool ref_held = false;
       if (ref_in) {
-        ref = refs.match(st.cycle(), lockstep);
-        if (ref == nullptr) {
-          if (health.live(h_ref) || !have_last_ref) continue;  // wait for it
-          ref = &last_ref;  // its producer is dead: hold the last one
-          ref_held = true;
-        }
+        // Its producer dead, the last one is held; alive, it is waited for.
+        ref = held_ref.pick(refs.match(st.cycle(), lockstep), health.live(h_ref));
+        if (ref == nullptr) continue;
+        ref_held = held_ref.held();
       }
       state.clear();
       if (published && st.cycle() == d.cycle()) {
@@ -421,10 +418,7 @@ int main(int argc, char** argv) {
       d.stamp_ns(monotonic_ns());
       out->write(d);
       published = true;
-      if (ref != nullptr && !ref_held) {
-        last_ref = *ref;
-        have_last_ref = true;
-      }
+      if (ref != nullptr && !ref_held) held_ref.keep(*ref);
       degraded.note(ref_held);
       const auto t1 = monotonic_ns();
       node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());

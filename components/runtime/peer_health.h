@@ -145,4 +145,32 @@ class PeerHealth {
   bool dirty_ = false;
 };
 
+/// An input a consumer serves with its last sample once the input's
+/// producers are dead, and waits for while they live (the reference: a
+/// dead trajectory source leaves the robot held where it was last asked to
+/// be; docs/SUPERVISION.md). No allocation.
+template <typename T>
+class HeldInput {
+ public:
+  /// What to serve this cycle with: `matched` (this cycle's sample) if
+  /// there is one; else, once `live` is false and a sample was kept, the
+  /// kept one (held() is then true); else nullptr: wait for it.
+  const T* pick(const T* matched, bool live) {
+    held_ = matched == nullptr && !live && have_;
+    if (matched != nullptr) return matched;
+    return held_ ? &last_ : nullptr;
+  }
+  /// The last pick() was the kept sample.
+  bool held() const { return held_; }
+  /// Keeps `sample`, this cycle's and served whole, for holding later.
+  void keep(const T& sample) {
+    last_ = sample;
+    have_ = true;
+  }
+
+ private:
+  T last_{};
+  bool have_ = false, held_ = false;
+};
+
 }  // namespace skinwbc::runtime

@@ -199,8 +199,8 @@ void run_floating_base(runtime::Node& node) {
   if (state_in) wait.attach(*state_in);
   wait.attach(*health.events());  // a producer's death wakes a waiting cycle
   runtime::PendingSample<msg::JointState> state;
-  msg::ReferenceSample last_ref{};
-  bool have_last_ref = false, rejoined = false;
+  runtime::HeldInput<msg::ReferenceSample> held_ref;
+  bool rejoined = false;
   std::uint64_t held_cycles = 0;
   runtime::DegradedServing serving(node);
   runtime::CycleBuffer<msg::BalanceCommand> bals;
@@ -320,11 +320,10 @@ void run_floating_base(runtime::Node& node) {
       bal = nullptr;  // the COP at the centre of the feet
       degraded |= kNoBal;
     }
-    const msg::ReferenceSample* r = refs.match(d.cycle(), lockstep);
-    if (r == nullptr) {
-      if (health.live(h_ref) || !have_last_ref) continue;  // wait for it
-      r = &last_ref;  // hold the last one
-      degraded |= kNoRef;
+    const msg::ReferenceSample* r = held_ref.pick(refs.match(d.cycle(), lockstep), health.live(h_ref));
+    if (r == nullptr) continue;  // wait for it
+    if (held_ref.held()) {
+      degraded |= kNoRef;  // its producer is dead: the last one is held
     } else if (!health.fresh(h_ref, d.cycle())) {
       degraded |= kNoRef;  // stale (real time): the newest is held
     }
@@ -486,10 +485,7 @@ void run_floating_base(runtime::Node& node) {
     cf.sim_time(d.sim_time());
     cf.stamp_ns(monotonic_ns());
     forces_out->write(cf);
-    if ((degraded & kNoRef) == 0) {
-      last_ref = *r;
-      have_last_ref = true;
-    }
+    if ((degraded & kNoRef) == 0) held_ref.keep(*r);
     serving.note(degraded != 0);
     const auto t1 = monotonic_ns();
     node.cycle_done(d.cycle(), d.sim_time(), t1 - t0, t1 - d.source_stamp_ns());

@@ -176,8 +176,7 @@ int main(int argc, char** argv) {
     std::uint64_t last_served = 0;
     double last_served_time = 0.0;
     // Degraded service: the reference held, cycles counted, the status flag.
-    msg::ReferenceSample last_ref{};
-    bool have_last_ref = false;
+    runtime::HeldInput<msg::ReferenceSample> held_ref;
     runtime::DegradedServing serving(node);
 
     while (node.ok()) {
@@ -222,11 +221,10 @@ int main(int argc, char** argv) {
       constexpr unsigned kNoRef = 1u, kNoId = 2u, kNoCm = 4u;
       unsigned degraded = 0;
       const std::uint64_t k = st.cycle();
-      const msg::ReferenceSample* match = refs.match(k, lockstep);
-      if (match == nullptr) {
-        if (health.live(h_ref) || !have_last_ref) continue;  // wait for it
-        match = &last_ref;  // hold the last one
-        degraded |= kNoRef;
+      const msg::ReferenceSample* match = held_ref.pick(refs.match(k, lockstep), health.live(h_ref));
+      if (match == nullptr) continue;  // wait for it
+      if (held_ref.held()) {
+        degraded |= kNoRef;  // its producer is dead: the last one is held
       } else if (!health.fresh(h_ref, k)) {
         degraded |= kNoRef;  // stale (real time): the newest is held
       }
@@ -326,10 +324,7 @@ int main(int argc, char** argv) {
         report_out->write(report);
       }
       serving.note(degraded != 0);
-      if ((degraded & kNoRef) == 0) {
-        last_ref = ref;
-        have_last_ref = true;
-      }
+      if ((degraded & kNoRef) == 0) held_ref.keep(ref);
       served_any = true;
       last_served = st.cycle();
       last_served_time = st.sim_time();
