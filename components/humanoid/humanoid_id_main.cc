@@ -210,12 +210,10 @@ int main(int argc, char** argv) {
       const msg::FootWrenches* ft = fts.match(st.cycle(), lockstep);
       if (ft == nullptr) continue;
       const msg::ReferenceSample* ref = nullptr;
-      bool ref_held = false;
       if (ref_in) {
         // Its producer dead, the last one is held; alive, it is waited for.
         ref = held_ref.pick(refs.match(st.cycle(), lockstep), health.live(h_ref));
         if (ref == nullptr) continue;
-        ref_held = held_ref.held();
       }
       state.clear();
       if (published && st.cycle() == d.cycle()) {
@@ -418,8 +416,8 @@ int main(int argc, char** argv) {
       d.stamp_ns(monotonic_ns());
       out->write(d);
       published = true;
-      if (ref != nullptr && !ref_held) held_ref.keep(*ref);
-      degraded.note(ref_held);
+      if (ref != nullptr && !held_ref.held()) held_ref.keep(*ref);
+      degraded.note(held_ref.held());
       const auto t1 = monotonic_ns();
       node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
     }

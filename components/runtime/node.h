@@ -205,7 +205,6 @@ class DegradedServing {
     node_.set_flags(now_ ? node_.flags() | status_flags::kDegraded : node_.flags() & ~status_flags::kDegraded);
     node_.publish_status();
   }
-  bool now() const { return now_; }
   std::uint64_t cycles() const { return cycles_; }
   std::uint64_t episodes() const { return episodes_; }
 

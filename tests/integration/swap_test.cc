@@ -277,6 +277,8 @@ CommandDiff compare_commands(const RunRecord& a, const RunRecord& b, std::size_t
 
 /// How far the humanoid's pelvis may sink below its start in a swap run, m.
 constexpr double kPelvisSagLimit = 0.05;
+/// How far it sank in `r`, m; < 0 if `r` has no humanoid.
+double pelvis_sag(const RunRecord& r) { return r.pelvis_z0 > 0 ? r.pelvis_z0 - r.pelvis_min_z : -1.0; }
 
 /// Tracking no worse than the worse of the two runs without a swap, within
 /// 5 %. Before K the run is the incumbent's, from K the replacement acts on
@@ -297,10 +299,10 @@ Tracking expect_tracking_no_worse(const RunRecord& inc, const RunRecord& repl, c
   // above alone let that swap run off): its pelvis stays within 5 cm of
   // where it started, as supervision_test holds it through its kills.
   if (sw.pelvis_z0 > 0) {
-    const auto sag = [](const RunRecord& r) { return r.pelvis_z0 > 0 ? r.pelvis_z0 - r.pelvis_min_z : -1.0; };
-    EXPECT_LT(sag(sw), kPelvisSagLimit) << "the humanoid sagged or fell in the swap run: its pelvis went " << sag(sw)
-                                        << " m below its start (incumbent alone " << sag(inc) << " m, replacement alone "
-                                        << sag(repl) << " m)";
+    EXPECT_LT(pelvis_sag(sw), kPelvisSagLimit)
+        << "the humanoid sagged or fell in the swap run: its pelvis went " << pelvis_sag(sw)
+        << " m below its start (incumbent alone " << pelvis_sag(inc) << " m, replacement alone " << pelvis_sag(repl)
+        << " m)";
   }
   return t;
 }
@@ -653,12 +655,15 @@ GraphEdit realtime(GraphEdit e, double dt, int duration_s,
 
 /// The platform stall of `r` that overlaps the step before state `it`
 /// (StallProbe::in_step); nullptr if none.
+/// The sim's period, s, from one of its states after cycle 0: its sim time
+/// is cycle · dt.
+double period_of(const msg::JointState& s) { return s.sim_time() / static_cast<double>(s.cycle()); }
+
 const test::StallProbe::Stall* stall_in_step(const RunRecord& r,
                                             std::map<std::uint64_t, msg::JointState>::const_iterator it) {
   const bool prev = it != r.state.begin() && std::prev(it)->first + 1 == it->first;
-  const auto dt_ns = static_cast<std::int64_t>(it->second.sim_time() / static_cast<double>(it->first) * 1e9);
   return test::StallProbe::in_step(r.stalls, prev ? std::prev(it)->second.stamp_ns() : -1, it->second.stamp_ns(),
-                                   dt_ns);
+                                   static_cast<std::int64_t>(period_of(it->second) * 1e9));
 }
 
 /// How much later after its tick state `it` was published than the
@@ -667,9 +672,8 @@ const test::StallProbe::Stall* stall_in_step(const RunRecord& r,
 /// least nearby is the grid plus the quickest step. About: an overrun's
 /// skipped ticks within that span move the grid.
 double published_late_us(const RunRecord& r, std::map<std::uint64_t, msg::JointState>::const_iterator it) {
-  if (it == r.state.begin()) return 0.0;
-  const auto prev = std::prev(it);
-  const double dt = (it->second.sim_time() - prev->second.sim_time()) / static_cast<double>(it->first - prev->first);
+  if (it->first == 0) return 0.0;
+  const double dt = period_of(it->second);
   const auto offset = [dt](const msg::JointState& s) {
     return static_cast<double>(s.stamp_ns()) - static_cast<double>(s.cycle()) * dt * 1e9;
   };
@@ -790,8 +794,7 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               sw.stall_summary.c_str());
   if (sw.pelvis_z0 > 0) {
     std::printf("real time, %s: pelvis at most %.1f mm below its start (incumbent alone %.1f, replacement alone %.1f)\n",
-                what, 1e3 * (sw.pelvis_z0 - sw.pelvis_min_z), 1e3 * (base.pelvis_z0 - base.pelvis_min_z),
-                1e3 * (repl.pelvis_z0 - repl.pelvis_min_z));
+                what, 1e3 * pelvis_sag(sw), 1e3 * pelvis_sag(base), 1e3 * pelvis_sag(repl));
   }
 }
 
@@ -800,9 +803,10 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
 /// its own, in which one 20 s humanoid run with no swap and no stall probe
 /// missed 241 cycles where eight others missed 14-81 (docs/PERFORMANCE.md,
 /// "The stall probe"), and one swap run missed 68 outside stalls against
-/// 11 and 9 without the swap, its replacement taking 1.9 s to start where
-/// others took 1.3. So a swap run that fails its checks is printed with
-/// every failure and taken once more, and the second run is what counts.
+/// 2 and 5 without the swap (9 and 11 in all), its replacement taking 1.9 s
+/// to start where others took 1.3. So a swap run that fails its checks is
+/// printed with every failure and taken once more, and the second run is
+/// what counts.
 /// A swap that costs cycles every time still fails; one that costs them in
 /// one run of two would not. Lock-step, where timing plays no part, every
 /// check counts the first time.

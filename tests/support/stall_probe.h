@@ -50,13 +50,9 @@ class StallProbe {
 
   /// Stops the threads (idempotent); stalls() and the counts are final then.
   void stop();
-  /// Every stall seen, in order of their end on each CPU. After stop().
+  /// Every stall seen on any CPU, by their start. After stop().
   const std::vector<Stall>& stalls() const { return all_; }
-  /// The first stall that overlaps [from_ns, to_ns], or nullptr. After stop().
-  const Stall* overlapping(std::int64_t from_ns, std::int64_t to_ns) const {
-    return first_overlapping(all_, from_ns, to_ns);
-  }
-  /// The same over stalls kept after the probe is gone.
+  /// The first of `stalls` that overlaps [from_ns, to_ns], or nullptr.
   static const Stall* first_overlapping(const std::vector<Stall>& stalls, std::int64_t from_ns, std::int64_t to_ns);
   /// The first stall that overlaps the step which ended when a state
   /// stamped `stamp_ns` was published: from the state before it

@@ -44,7 +44,7 @@ TEST(StallProbe, ReportsACpuHeldFromItAsAStallCoveringThatTime) {
   std::this_thread::sleep_for(5ms);
   probe.stop();
   ASSERT_GT(end, begin);
-  const StallProbe::Stall* s = probe.overlapping(begin, end);
+  const StallProbe::Stall* s = StallProbe::first_overlapping(probe.stalls(), begin, end);
   ASSERT_NE(s, nullptr) << probe.summary();
   EXPECT_EQ(s->cpu, 0);
   // The probe could not run from its missed deadline to the spin's end.
@@ -53,7 +53,7 @@ TEST(StallProbe, ReportsACpuHeldFromItAsAStallCoveringThatTime) {
   EXPECT_GE(s->end_ns - s->begin_ns, 4'500'000) << probe.summary();
   EXPECT_GT(probe.wakeups(), 10u);
   EXPECT_GE(probe.max_late_ns(), 4'500'000);
-  EXPECT_EQ(probe.overlapping(end + 2'000'000'000LL, end + 3'000'000'000LL), nullptr);
+  EXPECT_EQ(StallProbe::first_overlapping(probe.stalls(), end + 2'000'000'000LL, end + 3'000'000'000LL), nullptr);
 }
 
 TEST(StallProbe, RejectsANonsensePeriod) {
