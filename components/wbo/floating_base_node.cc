@@ -24,8 +24,10 @@
 ///            and torque limits (`solver = qp`, beyond the paper);
 ///   blend    over `blend_time` s (2 in the paper) from a PD
 ///            posture controller, τ_PD = g_q − J_qᵀ f̄ + K_P (q⁰ − q) − K_D q̇
-///            (K_P, K_D per joint from its inertia: `posture_frequency`,
-///            `posture_damping`)
+///            (K_P, K_D per joint from the inertia its motor meets with
+///            the rest of the robot free, 1 / (M⁻¹)_jj: `posture_frequency`,
+///            `posture_damping`; `posture_inertia = diagonal` scales them
+///            by M_jj instead, which chatters)
 ///            (q⁰ the first cycle's pose; f̄ the least-norm contact wrenches
 ///            that carry the robot's weight: the static holding torque), to
 ///            the optimizer's τ_J.
@@ -112,13 +114,23 @@ void run_floating_base(runtime::Node& node) {
   const double blend_time = p.get_double("blend_time", 2.0, 1e-3, 60.0);
   // The posture controller alone until then.
   const double blend_start = p.get_double("blend_start", 0.0, 0.0, 60.0);
-  // The posture PD per joint from its own inertia M_jj at the first cycle:
-  // K_P = M_jj ω², K_D = 2 ζ ω M_jj — one bandwidth for every joint, so a
-  // light joint (a hip yaw, the neck) gets gains it can take at this rate.
-  // (One stiffness for all chattered at the Nyquist rate on the hip yaws
-  // and the back at 500 Hz: K_D dt / M_jj near 1.)
+  // The posture PD per joint from the inertia I_j its motor meets with
+  // the rest of the robot free, 1 / (M⁻¹)_jj at the first cycle
+  // (whole_body::JointEffectiveInertia): K_P = I_j ω², K_D = 2 ζ ω I_j —
+  // one bandwidth for every joint, and K_D dt / I_j = 2 ζ ω dt (0.1 at 4 Hz
+  // and 500 Hz), well inside the sampled damper's bound of 2 in any
+  // contact state. (One stiffness for all chattered at the Nyquist rate on
+  // the hip yaws and the back at 500 Hz. Scaled by M_jj, the inertia with
+  // every other DoF locked, `posture_inertia = diagonal`, the back and the
+  // hip pitches did: their I_j is 1/20-1/40 of M_jj, and the PD held them
+  // in a ±400 N m limit cycle for the first 1.5 s of every stand,
+  // docs/YAMANE.md.)
   const double posture_w = 2.0 * M_PI * p.get_double("posture_frequency", 4.0, 0.01, 100.0);
   const double posture_zeta = p.get_double("posture_damping", 1.0, 0.0, 10.0);
+  const bool posture_diagonal =
+      p.get_choice("posture_inertia", "effective", {"effective", "diagonal"}) == "diagonal";
+  whole_body::JointEffectiveInertia joint_inertia(nu);
+  Eigen::VectorXd posture_inertia = Eigen::VectorXd::Zero(nj);
   std::vector<double> kp_pd(n, 0.0), kd_pd(n, 0.0);
   const auto tau_max = p.require_vector("tau_max", n, 0.0, 1e5);
   whole_body::ContactQpOptions qo;
@@ -364,10 +376,19 @@ void run_floating_base(runtime::Node& node) {
         std::fflush(stdout);
       }
       q0 = cur.joint_positions;
+      // M is symmetric: its row-major layout read column-major is M itself.
+      const Eigen::Map<const Eigen::MatrixXd> m(d.mass_matrix().data(), nu, nu);
+      if (!posture_diagonal && !joint_inertia.compute(m, posture_inertia)) {
+        std::fprintf(stderr, "wbo '%s': cycle %llu: M is not positive definite: posture gains from M_jj\n",
+                     node.name().c_str(), static_cast<unsigned long long>(d.cycle()));
+        posture_inertia = m.diagonal().tail(nj);
+      } else if (posture_diagonal) {
+        posture_inertia = m.diagonal().tail(nj);
+      }
       for (int j = 0; j < nj; ++j) {
-        const double mjj = d.mass_matrix()[static_cast<std::size_t>((6 + j) * nu + 6 + j)];
-        kp_pd[static_cast<std::size_t>(j)] = mjj * posture_w * posture_w;
-        kd_pd[static_cast<std::size_t>(j)] = 2.0 * posture_zeta * posture_w * mjj;
+        const double inertia = posture_inertia[j];
+        kp_pd[static_cast<std::size_t>(j)] = inertia * posture_w * posture_w;
+        kd_pd[static_cast<std::size_t>(j)] = 2.0 * posture_zeta * posture_w * inertia;
       }
       ref.state.base_position = cur.base_position;
       ref.state.base_orientation = cur.base_orientation;

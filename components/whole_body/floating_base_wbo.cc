@@ -93,6 +93,34 @@ void PostureBlend::blend(double t, const Eigen::Ref<const Eigen::VectorXd>& tau_
   out = (1.0 - s) * tau_pd + s * tau_opt;
 }
 
+// -- the posture PD's inertia -----------------------------------------------------
+
+JointEffectiveInertia::JointEffectiveInertia(int nu)
+    : nu_(nu), llt_(nu > 6 ? nu : 7), unit_(nu > 6 ? nu : 7), inertia_(nu > 6 ? nu - 6 : 1) {
+  if (nu <= 6) throw std::invalid_argument("JointEffectiveInertia: expected nu > 6, got " + std::to_string(nu));
+}
+
+bool JointEffectiveInertia::compute(const Eigen::Ref<const Eigen::MatrixXd>& mass_matrix,
+                                    Eigen::Ref<Eigen::VectorXd> out) {
+  check_size("mass_matrix rows", mass_matrix.rows(), nu_);
+  check_size("mass_matrix cols", mass_matrix.cols(), nu_);
+  check_size("out", out.size(), nu_ - 6);
+  if (!mass_matrix.allFinite()) return false;
+  llt_.compute(mass_matrix);
+  if (llt_.info() != Eigen::Success) return false;
+  // (M⁻¹)_uu = e_uᵀ L⁻ᵀ L⁻¹ e_u = |L⁻¹ e_u|² with M = L Lᵀ.
+  for (int j = 0; j < nu_ - 6; ++j) {
+    unit_.setZero();
+    unit_[6 + j] = 1.0;
+    llt_.matrixL().solveInPlace(unit_);
+    const double inv = unit_.squaredNorm();
+    if (!(inv > 0) || !std::isfinite(inv)) return false;
+    inertia_[j] = 1.0 / inv;
+  }
+  out = inertia_;
+  return true;
+}
+
 // -- P_i = C T_i ------------------------------------------------------------------
 
 void moment_about_point_block(const Eigen::Vector3d& r_i, const Eigen::Vector2d& point, double z_ground,

@@ -190,6 +190,33 @@ class PostureBlend {
   double blend_time_;
 };
 
+/// The inertia each actuated joint's own motor meets with every other DoF
+/// free, the floating base included: I_j = 1 / (M⁻¹)_{6+j,6+j}, the joint
+/// part of u = [ω; v; q̇]. It is the least inertia the joint can face in any
+/// contact state: a contact only takes freedom away (the contact-consistent
+/// inverse inertia M⁻¹ − M⁻¹J_cᵀ(J_c M⁻¹J_cᵀ)⁻¹J_c M⁻¹ is ≤ M⁻¹). A joint
+/// damper K_D sampled every dt and held over it is stable on an inertia I
+/// only while K_D dt / I < 2, so posture gains scaled by I_j (K_D = 2ζω I_j)
+/// keep that ratio at 2ζω dt whatever the feet do. M_jj, the inertia with
+/// every other DoF locked, is up to 40× larger on Atlas's back and hip
+/// pitches (13.5 against 0.44 kg m² on back_bky): gains scaled by it drove
+/// those joints into a limit cycle at the Nyquist rate, ±400 N m on the hip
+/// pitches, for the first second of every stand (docs/YAMANE.md).
+class JointEffectiveInertia {
+ public:
+  explicit JointEffectiveInertia(int nu);  ///< nu = 6 + n_joints > 6; throws otherwise
+  int nu() const { return nu_; }
+  /// I_j for the nu − 6 joints of `mass_matrix` (nu × nu, symmetric) into
+  /// `out`. Returns false (out untouched) if M is not positive definite or
+  /// not finite; throws on a size mismatch. No allocation.
+  bool compute(const Eigen::Ref<const Eigen::MatrixXd>& mass_matrix, Eigen::Ref<Eigen::VectorXd> out);
+
+ private:
+  int nu_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Eigen::VectorXd unit_, inertia_;
+};
+
 /// The quadratic ½ xᵀ H x + gᵀ x + z0 that solve() minimises, x = [τ_J; f_c].
 struct WboQuadratic {
   Eigen::MatrixXd hessian;   ///< H (nx × nx), nx = nj + 6 N_c

@@ -60,6 +60,8 @@ struct RunSpec {
   bool with_dynamics = false;  // record DynamicsTerms too (16 kB a cycle)
   bool with_joints = false;    // record joint_state and reference
   bool with_skin = false;      // the 1 L bottle beside the right arm; record skin_raw, ft_raw, contact_truth
+  bool with_commands = false;  // record torque_command
+  std::vector<std::pair<std::string, std::string>> wbo_params;  // set on the optimizer
 };
 
 // The shipped graph, made to run `spec` and record into `out`: the
@@ -87,6 +89,8 @@ std::string graph_xml(const RunSpec& spec, const std::string& out) {
     topics += ",joint_state:JointState,reference:ReferenceSample";
     set_param(sim, "expect_readers", "3");
   }
+  if (spec.with_commands) topics += ",torque_command:TorqueCommand";
+  for (const auto& [name, value] : spec.wbo_params) set_param(component(g, "wbo"), name.c_str(), value);
   if (spec.with_skin) {
     set_param(sim, "obstacle", "water_bottle_1l");
     set_param(sim, "sensors", "true");
@@ -196,10 +200,11 @@ TEST(Humanoid, Stands60s) {
   ASSERT_GT(truth.size(), 29900u);
   ASSERT_GT(cf.size(), 29900u);  // the optimizer waits for the recorder
   const Upright u = upright(truth);
-  // Measured: 0.897-0.914 m over 60 s from 0.911 m; COM within 1 cm.
-  EXPECT_GT(u.min_z, 0.86);
-  EXPECT_LT(u.max_z, 0.95);
-  EXPECT_LT(u.max_com_shift, 0.03);
+  // Measured: 0.9091-0.9111 m over 60 s from 0.9111 m; COM within 1.4 mm
+  // (0.8996-0.9120 m and 7.7 mm with the posture gains scaled by M_jj).
+  EXPECT_GT(u.min_z, 0.90);
+  EXPECT_LT(u.max_z, 0.92);
+  EXPECT_LT(u.max_com_shift, 0.01);
   EXPECT_EQ(u.off_ground, 0u);
   // After the blend (2 s) the optimizer's forces are the ones the feet feel
   // (Yamane Fig. 5). The weight on a foot is ~784 N.
@@ -207,6 +212,77 @@ TEST(Humanoid, Stands60s) {
   EXPECT_EQ(a.fallbacks, 0u);
   EXPECT_LT(a.mean_abs, 10.0);
   EXPECT_LT(a.max_abs, 120.0);
+}
+
+// The period-2 content of each joint's commanded torque over the cycles
+// from..to: mean |τ_k − 2τ_{k−1} + τ_{k−2}| / 4, the amplitude of a
+// component alternating every cycle (a limit cycle at the Nyquist rate);
+// the largest over the joints, and which.
+struct Chatter {
+  double amplitude = 0.0, max_abs = 0.0;
+  int joint = -1;
+};
+Chatter chatter(const std::map<std::uint64_t, msg::TorqueCommand>& cmd, std::uint64_t from, std::uint64_t to) {
+  Chatter c;
+  const std::size_t nj = cmd.begin()->second.n_joints();
+  for (std::size_t j = 0; j < nj; ++j) {
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (std::uint64_t k = from + 2; k <= to; ++k) {
+      auto a = cmd.find(k), b = cmd.find(k - 1), e = cmd.find(k - 2);
+      if (a == cmd.end() || b == cmd.end() || e == cmd.end()) continue;
+      sum += std::abs(a->second.torque()[j] - 2 * b->second.torque()[j] + e->second.torque()[j]) / 4;
+      c.max_abs = std::max(c.max_abs, std::abs(a->second.torque()[j]));
+      ++n;
+    }
+    const double amp = n > 0 ? sum / static_cast<double>(n) : 0.0;
+    if (amp >= c.amplitude) {
+      c.amplitude = amp;
+      c.joint = static_cast<int>(j);
+    }
+  }
+  return c;
+}
+
+// The start-up: the posture PD alone, then its blend into the optimizer
+// (sec. V-A), over the first 2.5 s. Its gains are scaled per joint by the
+// inertia the joint's motor meets with the rest of the robot free (1 /
+// (M⁻¹)_jj, whole_body::JointEffectiveInertia). Scaled by M_jj instead
+// (`posture_inertia = diagonal`, up to 40× larger on the back and the hip
+// pitches) the same 4 Hz PD drove those joints into a limit cycle at the
+// Nyquist rate for the first second and a half, ±400 N m on the hip
+// pitches; the robot bounced 11 mm down at 500 Hz and 23 mm at 400 Hz,
+// and in real time a few missed cycles in it threw the robot over
+// (docs/YAMANE.md). The second run shows the check sees that.
+TEST(Humanoid, StandsUpWithoutChatter) {
+  const std::uint64_t last = static_cast<std::uint64_t>(std::llround(2.5 / kDt)) - 1;
+  auto start_up = [&](const std::vector<std::pair<std::string, std::string>>& wbo, int domain, Chatter& c,
+                      double& sag) {
+    test::TempDir dir;
+    RunSpec spec;
+    spec.duration = 2.5;
+    spec.with_commands = true;
+    spec.wbo_params = wbo;
+    const std::string r = run(spec, domain, dir);
+    const auto truth = by_cycle<msg::HumanoidTruth>(r, "humanoid_truth");
+    const auto cmd = by_cycle<msg::TorqueCommand>(r, "torque_command");
+    ASSERT_GT(cmd.size(), last - 20);
+    ASSERT_FALSE(truth.empty());
+    c = chatter(cmd, 0, last);
+    const Upright u = upright(truth);
+    sag = truth.begin()->second.base_position()[2] - u.min_z;
+    std::printf("start-up%s: torque alternating every cycle up to %.2f N m (joint %d), |tau| up to %.1f N m; "
+                "pelvis %.1f mm down at most\n",
+                wbo.empty() ? "" : " with M_jj gains", c.amplitude, c.joint, c.max_abs, 1e3 * sag);
+  };
+  Chatter ok, bad;
+  double sag_ok = 0.0, sag_bad = 0.0;
+  start_up({}, 160, ok, sag_ok);
+  // Measured: 0.12 N m and 1.3 mm (M_jj gains: 167 N m on r_leg_hpy, |τ| at its 400 N m limit, 11.4 mm).
+  EXPECT_LT(ok.amplitude, 5.0) << "joint " << ok.joint;
+  EXPECT_LT(sag_ok, 0.005);
+  start_up({{"posture_inertia", "diagonal"}}, 161, bad, sag_bad);
+  EXPECT_GT(bad.amplitude, 50.0) << "the check did not see the limit cycle of M_jj-scaled gains";
 }
 
 TEST(Humanoid, SurvivesPushes) {
@@ -257,8 +333,9 @@ TEST(Humanoid, TracksTheTeapot) {
   const auto cf = by_cycle<msg::ContactForces>(r, "contact_forces");
   const Upright u = upright(truth);
   EXPECT_GT(u.min_z, 0.78);
-  // In the pour a foot unloads for a moment (measured: 2 cycles, 4 ms,
-  // under 1 N); it never leaves the ground for longer.
+  // In the pour a foot unloads for a moment (measured: 7 cycles, 14 ms;
+  // 2 while the posture PD's gains were scaled by M_jj); it never leaves
+  // the ground for longer.
   EXPECT_LE(u.off_ground, 10u);
   force_agreement(cf, 2.5);
   // Tracking of the joints that move most (the right arm's spout, the
@@ -345,15 +422,19 @@ TEST(Humanoid, EstimatesTheRootPose) {
               "%.4f rad, velocity %.3f m/s (at %.3f s); whole run (blend, a 20 N s push at 3.2 s): %.4f m, %.4f rad, "
               "%.3f m/s (at %.3f s)\n",
               still.pos, still.ang, still.vel, still.t_vel, all.pos, all.ang, all.vel, all.t_vel);
-  // The sim's feet creep: its friction has no stiction (sim/humanoid/
-  // humanoid_model.h), and the whole robot yaws by up to 0.02 rad on the
-  // floor while it settles (0.05 rad in the teapot). The estimate assumes
-  // feet that stay put, as the paper's does, and cannot see that.
-  EXPECT_LT(still.pos, 0.008);
-  EXPECT_LT(still.ang, 0.03);
-  EXPECT_LT(still.vel, 0.05);
-  EXPECT_LT(all.pos, 0.02);
-  EXPECT_LT(all.ang, 0.06);
+  // Measured: standing 0.7 mm, 0.0013 rad, 0.011 m/s; the whole run
+  // 4.1 mm, 0.0036 rad, 0.086 m/s. The estimate assumes feet that stay
+  // put, as the paper's does. While the posture PD's gains were scaled by
+  // M_jj its limit cycle rocked the feet for the first 1.5 s, they crept
+  // (the sim's friction has no stiction, sim/humanoid/humanoid_model.h),
+  // the robot yawed by up to 0.02 rad, and the errors were 5.0 mm,
+  // 0.019 rad standing and 0.62 m/s over the run.
+  EXPECT_LT(still.pos, 0.003);
+  EXPECT_LT(still.ang, 0.005);
+  EXPECT_LT(still.vel, 0.03);
+  EXPECT_LT(all.pos, 0.01);
+  EXPECT_LT(all.ang, 0.01);
+  EXPECT_LT(all.vel, 0.3);
 }
 
 TEST(Humanoid, PushFromTheTopic) {
@@ -442,37 +523,67 @@ TEST(Humanoid, SpoutMeetsTheBottle) {
     for (std::size_t i = 0; i < f.n_taxels(); ++i) n += f.taxels()[i] > 120 ? 1 : 0;
     return n;
   };
-  std::uint64_t pressed_contact = 0, pressed_before = 0;
-  double ft_before = 0.0, ft_contact = 0.0;
-  std::uint64_t n_before = 0, n_contact = 0;
-  for (const auto& [c, f] : skin) {
-    const auto t = truth.find(c);
+  // The arm's F/T sensor: its force (sensor axes) against its mean over the
+  // 10 cycles before the first touch, when the arm is where it meets the
+  // bottle (the move turns gravity in those axes by tens of N, so a
+  // baseline from before the move would not do). At the impact most of the
+  // 120 N goes into stopping the forearm and hand, not through the sensor:
+  // measured 18.7 N of change, against 1.4 N of its own drift and noise
+  // over those 10 cycles. (The magnitude's change from before the move,
+  // checked until now, was 6-13 N: a contact across the arm's load turns
+  // the force more than it lengthens it.)
+  constexpr std::uint64_t kFtWindow = 10;
+  Eigen::Vector3d ft_base = Eigen::Vector3d::Zero();
+  double ft_drift = 0.0, ft_contact = 0.0;
+  auto ft_force = [&](std::uint64_t c, Eigen::Vector3d& f) {
     const auto w = ft.find(c);
-    if (t == truth.end() || w == ft.end()) continue;
-    const double fmag = std::hypot(w->second.force()[0], w->second.force()[1], w->second.force()[2]);
-    if (f.sim_time() > 2.0 && f.sim_time() < 3.0) {
-      pressed_before += static_cast<std::uint64_t>(pressed(f));
-      ft_before += fmag;
+    if (w == ft.end()) return false;
+    f = Eigen::Vector3d(w->second.force()[0], w->second.force()[1], w->second.force()[2]);
+    return true;
+  };
+  std::uint64_t n_base = 0;
+  Eigen::Vector3d f;
+  for (std::uint64_t c = first - std::min(first, kFtWindow); touching > 0 && c < first; ++c) {
+    if (ft_force(c, f)) {
+      ft_base += f;
+      ++n_base;
+    }
+  }
+  if (n_base > 0) ft_base /= static_cast<double>(n_base);
+  for (std::uint64_t c = first - std::min(first, kFtWindow); n_base > 0 && c < first; ++c) {
+    if (ft_force(c, f)) ft_drift = std::max(ft_drift, (f - ft_base).norm());
+  }
+  std::uint64_t pressed_contact = 0, pressed_before = 0;
+  std::uint64_t n_before = 0, n_contact = 0;
+  for (const auto& [c, frame] : skin) {
+    const auto t = truth.find(c);
+    if (t == truth.end()) continue;
+    if (frame.sim_time() > 2.0 && frame.sim_time() < 3.0) {
+      pressed_before += static_cast<std::uint64_t>(pressed(frame));
       ++n_before;
     }
     if ((t->second.mask() & 1u) != 0 && t->second.normal_force() > 20.0) {
-      pressed_contact += static_cast<std::uint64_t>(pressed(f));
-      ft_contact = std::max(ft_contact, std::abs(fmag - ft_before / static_cast<double>(std::max<std::uint64_t>(n_before, 1))));
+      pressed_contact += static_cast<std::uint64_t>(pressed(frame));
+      if (n_base > 0 && ft_force(c, f)) ft_contact = std::max(ft_contact, (f - ft_base).norm());
       ++n_contact;
     }
   }
   std::printf("spout meets the bottle: %llu contact cycles from t = %.3f s, peak normal force %.1f N; pressed "
-              "taxels %.2f per contact cycle (> 20 N) against %.3f before the move; arm F/T change up to %.1f N\n",
+              "taxels %.2f per contact cycle (> 20 N) against %.3f before the move; arm F/T change up to %.1f N "
+              "(%.1f N in the %llu cycles before the touch)\n",
               static_cast<unsigned long long>(touching), static_cast<double>(first) * kDt, peak,
               static_cast<double>(pressed_contact) / static_cast<double>(std::max<std::uint64_t>(n_contact, 1)),
-              static_cast<double>(pressed_before) / static_cast<double>(std::max<std::uint64_t>(n_before, 1)), ft_contact);
+              static_cast<double>(pressed_before) / static_cast<double>(std::max<std::uint64_t>(n_before, 1)), ft_contact,
+              ft_drift, static_cast<unsigned long long>(kFtWindow));
   EXPECT_EQ(touching_early, 0u);
   EXPECT_GT(touching, 50u);
   EXPECT_GT(peak, 20.0);
   ASSERT_GT(n_contact, 0u);
   EXPECT_GT(static_cast<double>(pressed_contact) / static_cast<double>(n_contact),
             10.0 * (static_cast<double>(pressed_before) / static_cast<double>(std::max<std::uint64_t>(n_before, 1))) + 0.5);
-  EXPECT_GT(ft_contact, 10.0);
+  ASSERT_EQ(n_base, kFtWindow);
+  EXPECT_GT(ft_contact, 5.0);
+  EXPECT_GT(ft_contact, 4.0 * ft_drift);
 }
 
 }  // namespace

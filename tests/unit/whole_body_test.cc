@@ -516,6 +516,75 @@ TEST(PostureBlend, EndpointsAndSmoothness) {
   EXPECT_THROW(PostureBlend(0.0), std::invalid_argument);
 }
 
+// -- the posture PD's inertia -----------------------------------------------------
+
+// A base spinning about z (inertia I_b about its axis) and one link on a
+// joint along that axis (I_l): u = [ω; v; q̇], M = [[I_b + I_l, I_l], [I_l,
+// I_l]] in (ω_z, q̇). With the base free the joint's motor meets the two
+// bodies' reduced inertia I_b I_l / (I_b + I_l), not M_jj = I_l.
+TEST(JointEffectiveInertia, IsTheReducedInertiaOfABaseAndOneLink) {
+  const double ib = 3.0, il = 0.5;
+  Eigen::MatrixXd m = Eigen::MatrixXd::Identity(7, 7) * 10.0;  // mass 10, the other rotations
+  m(2, 2) = ib + il;
+  m(2, 6) = m(6, 2) = il;
+  m(6, 6) = il;
+  JointEffectiveInertia inertia(7);
+  Eigen::VectorXd out(1);
+  ASSERT_TRUE(inertia.compute(m, out));
+  EXPECT_NEAR(out[0], ib * il / (ib + il), 1e-14);
+  // A heavy base: the link alone; a base as light as the link: half of it.
+  m(2, 2) = 1e9 + il;
+  ASSERT_TRUE(inertia.compute(m, out));
+  EXPECT_NEAR(out[0], il, 1e-9);
+  m(2, 2) = 2 * il;
+  ASSERT_TRUE(inertia.compute(m, out));
+  EXPECT_NEAR(out[0], il / 2, 1e-14);
+}
+
+// On a random mass matrix: 1 / (M⁻¹)_jj, never above M_jj, and never above
+// the inertia the joint meets with contacts (any J_c): the least of them.
+TEST(JointEffectiveInertia, IsTheLeastInertiaOverContactStatesAndAllocatesNothing) {
+  std::mt19937_64 rng(7);
+  constexpr int kN = 14;
+  const Eigen::MatrixXd a = random_matrix(rng, kN, kN);
+  const Eigen::MatrixXd m = a * a.transpose() + 0.1 * Eigen::MatrixXd::Identity(kN, kN);
+  const Eigen::MatrixXd minv = m.inverse();
+  const Eigen::MatrixXd jc = random_matrix(rng, 6, kN);
+  const Eigen::MatrixXd p = minv - minv * jc.transpose() * (jc * minv * jc.transpose()).inverse() * jc * minv;
+  JointEffectiveInertia inertia(kN);
+  Eigen::VectorXd out(kN - 6);
+  std::size_t allocations = 0;
+  bool ok = false;
+  {
+    test::AllocationGuard guard;
+    ok = inertia.compute(m, out);
+    allocations = guard.count();
+  }
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(allocations, 0u);
+  for (int j = 0; j < kN - 6; ++j) {
+    const int u = 6 + j;
+    EXPECT_NEAR(out[j], 1.0 / minv(u, u), 1e-9 * out[j]) << j;
+    EXPECT_LE(out[j], m(u, u) * (1 + 1e-12)) << j;
+    EXPECT_LE(out[j], 1.0 / p(u, u) * (1 + 1e-9)) << j;
+  }
+}
+
+TEST(JointEffectiveInertia, RefusesAMatrixThatIsNoInertia) {
+  JointEffectiveInertia inertia(8);
+  Eigen::VectorXd out = Eigen::VectorXd::Constant(2, 42.0);
+  Eigen::MatrixXd m = Eigen::MatrixXd::Identity(8, 8);
+  m(7, 7) = -1.0;  // not positive definite
+  EXPECT_FALSE(inertia.compute(m, out));
+  m(7, 7) = std::nan("");
+  EXPECT_FALSE(inertia.compute(m, out));
+  EXPECT_EQ(out, Eigen::VectorXd::Constant(2, 42.0)) << "untouched on refusal";
+  EXPECT_THROW(inertia.compute(Eigen::MatrixXd::Identity(7, 7), out), std::invalid_argument);
+  Eigen::VectorXd wrong(3);
+  EXPECT_THROW(inertia.compute(Eigen::MatrixXd::Identity(8, 8), wrong), std::invalid_argument);
+  EXPECT_THROW(JointEffectiveInertia(6), std::invalid_argument);
+}
+
 // -- bad input --------------------------------------------------------------------
 
 void expect_fallback(const WboOutput& out, const WboInput& in, WboStatus expected) {
