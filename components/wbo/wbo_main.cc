@@ -16,10 +16,12 @@
 ///                expert publishes each cycle (zero when inactive); the command
 ///                waits for all n_experts of the cycle
 ///
-/// References are joined to states by cycle. In `sync = lockstep` the
-/// command for cycle k waits for the reference of cycle k (deterministic);
-/// in `sync = latest` it uses the reference of cycle k if it is there, else
-/// the newest older one, counted as late.
+/// References, τ_ID and τ_CM are joined to states by cycle. In `sync =
+/// lockstep` the command for cycle k waits for each of cycle k
+/// (deterministic); in `sync = latest` it uses each one's sample of cycle k
+/// if it is there, else the newest older one, and the cycle is counted as
+/// late. (A wbo scheduled above its producers on their CPU finds the cycle
+/// before's τ_ID in every cycle: give it the lowest priority of the chain.)
 ///
 /// Supervision (runtime/peer_health.h, docs/SUPERVISION.md): an input whose
 /// producers the supervisor reports dead (transitively) is not waited for:
@@ -258,7 +260,10 @@ int main(int argc, char** argv) {
         node.count_rejected();
         continue;
       }
-      if (ref.cycle() != st.cycle() && (degraded & kNoRef) == 0) node.count_late();
+      bool late = ref.cycle() != st.cycle() && (degraded & kNoRef) == 0;
+      late = late || (tau_id != nullptr && tau_id->cycle() != st.cycle());
+      for (std::size_t e = 0; with_cm && e < n_experts; ++e) late = late || (cm[e] != nullptr && cm[e]->cycle() != st.cycle());
+      if (late) node.count_late();
       double* tau = cmd.torque().data();
       double* tau_pd = terms.tau_pd().data();
       double* tau_id_term = terms.tau_id().data();
