@@ -276,7 +276,10 @@ CommandDiff compare_commands(const RunRecord& a, const RunRecord& b, std::size_t
 }
 
 /// How far the humanoid's pelvis may sink below its start in a swap run, m.
-constexpr double kPelvisSagLimit = 0.05;
+/// Measured 1.4-1.6 mm in real time at 250 Hz and 2 mm at 400 Hz, swap or
+/// not (11-24 mm while the
+/// posture PD's gains were scaled by M_jj and chattered, docs/YAMANE.md).
+constexpr double kPelvisSagLimit = 0.01;
 /// How far it sank in `r`, m; < 0 if `r` has no humanoid.
 double pelvis_sag(const RunRecord& r) { return r.pelvis_z0 > 0 ? r.pelvis_z0 - r.pelvis_min_z : -1.0; }
 
@@ -865,23 +868,30 @@ TEST(LiveSwap, IdModelInRealTime) {
                         });
 }
 
-// The humanoid's balance controller, pole placement -> LQR, at 400 Hz: the
+// The humanoid's balance controller, pole placement -> LQR, at 250 Hz: the
 // sim alone on CPU 0; the ID model / state estimator, the balance
-// controller, the optimizer and the trajectory on CPU 1. This machine does
-// not hold the humanoid graph in real time (its chain state -> dynamics ->
-// balance -> command takes 0.8 ms at the median and 1.9 ms at p99; 0.6-1 %
-// of the cycles miss at 400 Hz, 1-3 % at 500 Hz, with or without a swap;
-// at 250 Hz the loop is too slow for the stand and the robot falls): the
-// cycles at the takeover are not held to be fresh, only the count over the
-// swap to the no-swap runs'. SKINWBC_TEST_HUMANOID_RT_DT sets another tick.
+// controller, the optimizer and the trajectory on CPU 1, the optimizer
+// below the balance controller so that it joins the dynamics of a cycle
+// with the balance command of the same cycle. On top (58), it ran first
+// on each dynamics sample and took the cycle before's command, every
+// cycle: at 250 Hz that 4 ms of delay in the balance loop made the
+// pole-placement runs sag 69-76 mm and one swap run fall (at 400 Hz it
+// stood). Below, the replacement's start-up can delay it: the misses in
+// the swap windows, 3-5 outside stalls, against 0-5 without the swap.
+// The chain state -> dynamics -> balance -> command takes about 0.8 ms at
+// the median; at 400 Hz, beside the sim's 0.8 ms step, this machine
+// missed 0.2-0.7 % of the cycles with or without a swap, at 250 Hz
+// 0-7 in 1 500, most on DAMON's 0.51 s beat (docs/SWAP.md). (250 Hz used
+// to fell the robot: the posture PD's limit cycle, docs/YAMANE.md.)
+// SKINWBC_TEST_HUMANOID_RT_DT sets another tick.
 TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
   test::TempDir dir;
   const char* env = std::getenv("SKINWBC_TEST_HUMANOID_RT_DT");
-  const double dt = env ? std::atof(env) : 0.0025;
+  const double dt = env ? std::atof(env) : 0.004;
   char dts[32];
   std::snprintf(dts, sizeof dts, "%.6g", dt);
   const std::vector<std::tuple<std::string, int, bool>> prio = {
-      {"wbo", 58, true}, {"humanoid_id", 56, true}, {"balance", 54, false}, {"trajectory", 50, false}};
+      {"humanoid_id", 56, true}, {"balance", 54, false}, {"wbo", 53, true}, {"trajectory", 50, false}};
   GraphEdit pole = realtime(edit(deploy("humanoid_stand.xml"), {{"balance", "dt", dts}, {"trajectory", "dt", dts}}),
                             dt, 6, prio);
   GraphEdit lqr = pole;
@@ -897,8 +907,7 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
                         [&](const RunRecord& sw) {
                           expect_realtime_swap("balance pole placement -> LQR", base, repl, sw, 28, at,
                                                static_cast<std::uint64_t>(std::lround(6.0 / dt)), 500,
-                                               static_cast<std::uint64_t>(std::lround(2.2 / dt)),
-                                               /*holds_rate=*/false);
+                                               static_cast<std::uint64_t>(std::lround(2.2 / dt)));
                         });
 }
 
