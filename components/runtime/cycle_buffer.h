@@ -8,6 +8,7 @@
 /// bursts; a sample for cycle c occupies slot c mod N and replaces an older
 /// cycle there.
 
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -45,6 +46,12 @@ class CycleBuffer {
     const T* s = find(cycle);
     return s != nullptr || exact ? s : latest_up_to(cycle);
   }
+  /// match(), but while `wait_more` (a JoinDeadline still open) nullptr
+  /// rather than an older sample: the caller waits for this cycle's.
+  const T* join(std::uint64_t cycle, bool exact, bool wait_more) const {
+    const T* s = find(cycle);
+    return s != nullptr || exact || wait_more ? s : latest_up_to(cycle);
+  }
   bool empty() const { return !any_; }
 
  private:
@@ -55,6 +62,43 @@ class CycleBuffer {
   std::array<Slot, N> slots_{};
   std::uint64_t newest_ = 0;
   bool any_ = false;
+};
+
+/// How long a real-time (`sync = latest`) consumer waits for an input's
+/// sample of the cycle it serves before it joins the newest older one. A
+/// consumer scheduled above its producers runs first on each driving
+/// sample, before they have answered it; without a wait it would join the
+/// cycle before's, every cycle. The budget runs from the moment the
+/// cycle's driving sample was first seen, and is meant to be a fraction
+/// of the period: past it the consumer serves with what it has (counted
+/// late), so a slow or dying producer costs its consumer no cycle.
+class JoinDeadline {
+ public:
+  explicit JoinDeadline(std::int64_t budget_ns) : budget_ns_(budget_ns > 0 ? budget_ns : 0) {}
+  /// `cycle` is pending; its budget starts at `now_ns` if it is a new one.
+  void start(std::uint64_t cycle, std::int64_t now_ns) {
+    if (started_ && cycle == cycle_) return;
+    cycle_ = cycle;
+    since_ns_ = now_ns;
+    started_ = true;
+  }
+  /// True while waiting for an input of the started cycle is in budget.
+  bool open(std::int64_t now_ns) const { return started_ && now_ns - since_ns_ < budget_ns_; }
+  /// How long the next input wait may block: what is left of the budget
+  /// (at least 1 µs) while it is open, else `idle`.
+  std::int64_t timeout_us(std::int64_t now_ns, std::int64_t idle_us) const {
+    if (!open(now_ns)) return idle_us;
+    return std::max<std::int64_t>(1, (since_ns_ + budget_ns_ - now_ns + 999) / 1000);
+  }
+  /// The cycle was served (or dropped): nothing is waited for.
+  void stop() { started_ = false; }
+  bool started() const { return started_; }
+
+ private:
+  std::int64_t budget_ns_;
+  std::int64_t since_ns_ = 0;
+  std::uint64_t cycle_ = 0;
+  bool started_ = false;
 };
 
 /// The newest sample of the topic that drives a component's cycle (the

@@ -5,7 +5,11 @@
 ///         state and the measured contact wrenches of the cycle
 ///         balance (BalanceCommand) — the desired COP of the cycle
 ///         reference (ReferenceSample) — the joints' reference of the cycle
-///         all joined by cycle (`sync = lockstep`) or newest-wins (`latest`)
+///         all joined by cycle (`sync = lockstep`) or, in real time
+///         (`latest`), the balance command and reference of the dynamics'
+///         cycle if they come within `join_wait_us` (500), else the newest
+///         older ones (counted late): the optimizer may then sit above the
+///         balance controller on its CPU and still join its own cycle's
 /// Writes: torque_command (TorqueCommand) — τ_J for the cycle
 ///         contact_forces (ContactForces) — optimised and measured contact
 ///         wrenches and COPs (Figs. 4, 5)
@@ -139,6 +143,9 @@ void run_floating_base(runtime::Node& node) {
   qo.torque_limit = Eigen::Map<const Eigen::VectorXd>(tau_max.data(), nj);
   const int expect_forces_readers = static_cast<int>(p.get_int("expect_forces_readers", 0, 0, 64));
   const auto stale_cycles = static_cast<std::uint64_t>(p.get_int("stale_cycles", 20, 1, 1'000'000));
+  // Real-time: how long to wait for the balance command and the reference
+  // of the dynamics' own cycle before joining the newest older ones (late).
+  const std::int64_t join_wait_us = p.get_int("join_wait_us", 500, 0, 1'000'000);
   const double rejoin_time = p.get_double("rejoin_time", 0.1, 0.0, 1e6);
   const bool rejoin_direct = p.get_choice("rejoin", "blend", {"blend", "direct"}) == "direct";
   const std::string dyn_topic = p.get_string("dynamics_topic", "dynamics");
@@ -288,10 +295,12 @@ void run_floating_base(runtime::Node& node) {
     node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
   };
 
+  runtime::JoinDeadline join(join_wait_us * 1000);
+  constexpr std::int64_t kIdleWaitUs = 100'000;
   while (node.ok()) {
-    if (!wait.wait(std::chrono::milliseconds(100))) {
+    if (!wait.wait(std::chrono::microseconds(join.timeout_us(monotonic_ns(), kIdleWaitUs)))) {
       node.tick();
-      continue;
+      if (!join.started()) continue;  // else the join deadline passed: serve with what there is
     }
     health.update();
     while (bal_in->take(bal_sample)) {
@@ -325,14 +334,16 @@ void run_floating_base(runtime::Node& node) {
       dyn.clear();
       continue;
     }
+    if (!lockstep) join.start(d.cycle(), monotonic_ns());
+    const bool wait_more = !lockstep && join.open(monotonic_ns());
     unsigned degraded = 0;
-    const msg::BalanceCommand* bal = bals.match(d.cycle(), lockstep);
+    const msg::BalanceCommand* bal = bals.join(d.cycle(), lockstep, wait_more);
     if (bal == nullptr || !health.fresh(h_bal, d.cycle())) {
       if (bal == nullptr && health.live(h_bal)) continue;  // wait for it
       bal = nullptr;  // the COP at the centre of the feet
       degraded |= kNoBal;
     }
-    const msg::ReferenceSample* r = held_ref.pick(refs.match(d.cycle(), lockstep), health.live(h_ref));
+    const msg::ReferenceSample* r = held_ref.pick(refs.join(d.cycle(), lockstep, wait_more), health.live(h_ref));
     if (r == nullptr) continue;  // wait for it
     if (held_ref.held()) {
       degraded |= kNoRef;  // its producer is dead: the last one is held
@@ -343,6 +354,7 @@ void run_floating_base(runtime::Node& node) {
       node.count_late();
     }
     dyn.clear();
+    join.stop();
     if (!first && d.cycle() == cmd.cycle()) {
       // A re-sent cycle: the same command again (the integral of eq. (17)
       // and the QP's warm start advance once per cycle).

@@ -19,9 +19,13 @@
 /// References, τ_ID and τ_CM are joined to states by cycle. In `sync =
 /// lockstep` the command for cycle k waits for each of cycle k
 /// (deterministic); in `sync = latest` it uses each one's sample of cycle k
-/// if it is there, else the newest older one, and the cycle is counted as
-/// late. (A wbo scheduled above its producers on their CPU finds the cycle
-/// before's τ_ID in every cycle: give it the lowest priority of the chain.)
+/// if it is there, else — once `join_wait_us` (500) have passed since the
+/// state came, or at once for an input whose producer is dead — the newest
+/// older one, and the cycle is counted as late. The wait lets the
+/// optimizer sit above its producers on their CPU (a replacement's
+/// start-up then cannot delay it): it blocks while they answer the state,
+/// where without it (`join_wait_us = 0`) it joined the cycle before's τ_ID
+/// in every cycle (1 248 of 1 250 at 250 Hz).
 ///
 /// Supervision (runtime/peer_health.h, docs/SUPERVISION.md): an input whose
 /// producers the supervisor reports dead (transitively) is not waited for:
@@ -102,6 +106,9 @@ int main(int argc, char** argv) {
     const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
     // Real-time mode: an input this many cycles older than the state is stale.
     const auto stale_cycles = static_cast<std::uint64_t>(p.get_int("stale_cycles", 20, 1, 1'000'000));
+    // Real-time mode: how long to wait for τ_ID, τ_CM and the reference of
+    // the state's own cycle before joining the newest older ones (late).
+    const std::int64_t join_wait_us = p.get_int("join_wait_us", 500, 0, 1'000'000);
     const auto kp = p.require_vector("kp", n, 0.0, 1e4);
     const auto kd = p.require_vector("kd", n, 0.0, 1e3);
     const auto tau_max = p.require_vector("tau_max", n, 0.0, 1e4);
@@ -180,11 +187,13 @@ int main(int argc, char** argv) {
     // Degraded service: the reference held, cycles counted, the status flag.
     runtime::HeldInput<msg::ReferenceSample> held_ref;
     runtime::DegradedServing serving(node);
+    runtime::JoinDeadline join(join_wait_us * 1000);
+    constexpr std::int64_t kIdleWaitUs = 100'000;
 
     while (node.ok()) {
-      if (!wait.wait(std::chrono::milliseconds(100))) {
+      if (!wait.wait(std::chrono::microseconds(join.timeout_us(monotonic_ns(), kIdleWaitUs)))) {
         node.tick();
-        continue;
+        if (!join.started()) continue;  // else the join deadline passed: serve with what there is
       }
       health.update();
       while (ref_in->take(ref_in_sample)) {
@@ -212,10 +221,13 @@ int main(int argc, char** argv) {
       node.count_missed(state.drain(*state_in));
       if (!state.pending()) continue;
       const msg::JointState& st = state.get();
+      if (!lockstep) join.start(st.cycle(), monotonic_ns());
+      const bool wait_more = !lockstep && join.open(monotonic_ns());
       if (served_any && st.cycle() == last_served) {
         // The sim re-sent a state it is still waiting on: answer it again.
         cmd_out->write(cmd);
         state.clear();
+        join.stop();
         continue;
       }
       // Each input: this cycle's sample; if there is none, wait for it while
@@ -223,14 +235,14 @@ int main(int argc, char** argv) {
       constexpr unsigned kNoRef = 1u, kNoId = 2u, kNoCm = 4u;
       unsigned degraded = 0;
       const std::uint64_t k = st.cycle();
-      const msg::ReferenceSample* match = held_ref.pick(refs.match(k, lockstep), health.live(h_ref));
+      const msg::ReferenceSample* match = held_ref.pick(refs.join(k, lockstep, wait_more), health.live(h_ref));
       if (match == nullptr) continue;  // wait for it
       if (held_ref.held()) {
         degraded |= kNoRef;  // its producer is dead: the last one is held
       } else if (!health.fresh(h_ref, k)) {
         degraded |= kNoRef;  // stale (real time): the newest is held
       }
-      const msg::JointTorques* tau_id = with_id ? ids.match(k, lockstep) : nullptr;
+      const msg::JointTorques* tau_id = with_id ? ids.join(k, lockstep, wait_more) : nullptr;
       if (with_id && (tau_id == nullptr || !health.fresh(h_id, k))) {
         if (tau_id == nullptr && health.live(h_id)) continue;  // wait for it
         tau_id = nullptr;  // PD only (Calandra eq. 12 without tau_ID)
@@ -239,7 +251,7 @@ int main(int argc, char** argv) {
       std::array<const msg::ContactTorque*, kMaxExperts> cm{};
       bool cm_missing = false;
       for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
-        cm[e] = cms[e].match(k, lockstep);
+        cm[e] = cms[e].join(k, lockstep, wait_more);
         if (cm[e] != nullptr && health.fresh(h_cm[e], k)) continue;
         if (cm[e] == nullptr && health.live(h_cm[e])) {
           cm_missing = true;
@@ -252,6 +264,7 @@ int main(int argc, char** argv) {
       const msg::ReferenceSample& ref = *match;
       const auto t0 = monotonic_ns();
       state.clear();
+      join.stop();
       if (st.n_joints() != n || ref.n_joints() != n ||
           !control::all_finite(st.position().data(), n) ||
           !control::all_finite(st.velocity().data(), n) ||

@@ -7,6 +7,7 @@
 #include "tests/support/alloc_counter.h"
 
 using skinwbc::runtime::CycleBuffer;
+using skinwbc::runtime::JoinDeadline;
 using skinwbc::runtime::PendingSample;
 
 namespace {
@@ -60,6 +61,42 @@ TEST(CycleBuffer, MatchIsExactInLockStepAndNewestUpToOtherwise) {
   ASSERT_NE(b.match(4, false), nullptr);
   EXPECT_EQ(b.match(4, false)->c, 3u);
   ASSERT_NE(b.match(3, true), nullptr);
+}
+
+// While the join deadline is open the cycle's own sample or nothing; once
+// it has passed, the newest older one, as match() gives.
+TEST(CycleBuffer, JoinWaitsForTheCycleWhileTheDeadlineIsOpen) {
+  CycleBuffer<Sample, 4> b;
+  b.store({3, 3.0});
+  EXPECT_EQ(b.join(4, false, true), nullptr);
+  ASSERT_NE(b.join(4, false, false), nullptr);
+  EXPECT_EQ(b.join(4, false, false)->c, 3u);
+  EXPECT_EQ(b.join(4, true, false), nullptr);
+  b.store({4, 4.0});
+  ASSERT_NE(b.join(4, false, true), nullptr);
+  EXPECT_EQ(b.join(4, false, true)->c, 4u);
+}
+
+TEST(JoinDeadline, RunsFromTheCyclesFirstSightAndTellsTheWaitHowLong) {
+  JoinDeadline d(500'000);  // 500 us
+  EXPECT_FALSE(d.open(0));
+  EXPECT_EQ(d.timeout_us(0, 100'000), 100'000);  // nothing started: the idle wait
+  d.start(7, 1'000'000);
+  EXPECT_TRUE(d.open(1'000'000));
+  EXPECT_EQ(d.timeout_us(1'200'000, 100'000), 300);
+  d.start(7, 1'400'000);  // the same cycle seen again: the budget does not restart
+  EXPECT_TRUE(d.open(1'499'999));
+  EXPECT_FALSE(d.open(1'500'000));
+  EXPECT_EQ(d.timeout_us(1'500'000, 100'000), 100'000);
+  EXPECT_EQ(d.timeout_us(1'499'999, 100'000), 1);  // never a zero wait while open
+  d.start(8, 1'600'000);  // the next cycle: a new budget
+  EXPECT_TRUE(d.open(2'000'000));
+  d.stop();
+  EXPECT_FALSE(d.open(2'000'000));
+  EXPECT_FALSE(d.started());
+  JoinDeadline none(0);  // no wait: newest-wins at once
+  none.start(1, 0);
+  EXPECT_FALSE(none.open(0));
 }
 
 // A stand-in for runtime::Reader: take() pops queued samples.
