@@ -870,14 +870,13 @@ TEST(LiveSwap, IdModelInRealTime) {
 
 // The humanoid's balance controller, pole placement -> LQR, at 250 Hz: the
 // sim alone on CPU 0; the ID model / state estimator, the balance
-// controller, the optimizer and the trajectory on CPU 1, the optimizer
-// below the balance controller so that it joins the dynamics of a cycle
-// with the balance command of the same cycle. On top (58), it ran first
-// on each dynamics sample and took the cycle before's command, every
-// cycle: at 250 Hz that 4 ms of delay in the balance loop made the
-// pole-placement runs sag 69-76 mm and one swap run fall (at 400 Hz it
-// stood). Below, the replacement's start-up can delay it: the misses in
-// the swap windows, 3-5 outside stalls, against 0-5 without the swap.
+// controller, the optimizer and the trajectory on CPU 1, the optimizer on
+// top so that a replacement's start-up cannot delay it. It waits up to
+// `join_wait_us` for the balance command of the dynamics' own cycle.
+// Without that wait it ran first on each dynamics sample and took the
+// cycle before's command, every cycle: at 250 Hz that 4 ms of delay in the
+// balance loop made the pole-placement runs sag 69-76 mm and one swap run
+// fall (at 400 Hz it stood).
 // The chain state -> dynamics -> balance -> command takes about 0.8 ms at
 // the median; at 400 Hz, beside the sim's 0.8 ms step, this machine
 // missed 0.2-0.7 % of the cycles with or without a swap, at 250 Hz
@@ -891,7 +890,7 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
   char dts[32];
   std::snprintf(dts, sizeof dts, "%.6g", dt);
   const std::vector<std::tuple<std::string, int, bool>> prio = {
-      {"humanoid_id", 56, true}, {"balance", 54, false}, {"wbo", 53, true}, {"trajectory", 50, false}};
+      {"wbo", 58, true}, {"humanoid_id", 56, true}, {"balance", 54, false}, {"trajectory", 50, false}};
   GraphEdit pole = realtime(edit(deploy("humanoid_stand.xml"), {{"balance", "dt", dts}, {"trajectory", "dt", dts}}),
                             dt, 6, prio);
   GraphEdit lqr = pole;
