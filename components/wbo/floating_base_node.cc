@@ -10,6 +10,7 @@
 ///         cycle if they come within `join_wait_us` (500), else the newest
 ///         older ones (counted late): the optimizer may then sit above the
 ///         balance controller on its CPU and still join its own cycle's
+///         balance command
 /// Writes: torque_command (TorqueCommand) — τ_J for the cycle
 ///         contact_forces (ContactForces) — optimised and measured contact
 ///         wrenches and COPs (Figs. 4, 5)
@@ -390,11 +391,11 @@ void run_floating_base(runtime::Node& node) {
       q0 = cur.joint_positions;
       // M is symmetric: its row-major layout read column-major is M itself.
       const Eigen::Map<const Eigen::MatrixXd> m(d.mass_matrix().data(), nu, nu);
-      if (!posture_diagonal && !joint_inertia.compute(m, posture_inertia)) {
-        std::fprintf(stderr, "wbo '%s': cycle %llu: M is not positive definite: posture gains from M_jj\n",
-                     node.name().c_str(), static_cast<unsigned long long>(d.cycle()));
-        posture_inertia = m.diagonal().tail(nj);
-      } else if (posture_diagonal) {
+      if (posture_diagonal || !joint_inertia.compute(m, posture_inertia)) {
+        if (!posture_diagonal) {
+          std::fprintf(stderr, "wbo '%s': cycle %llu: M is not positive definite: posture gains from M_jj\n",
+                       node.name().c_str(), static_cast<unsigned long long>(d.cycle()));
+        }
         posture_inertia = m.diagonal().tail(nj);
       }
       for (int j = 0; j < nj; ++j) {
