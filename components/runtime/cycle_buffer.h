@@ -46,12 +46,6 @@ class CycleBuffer {
     const T* s = find(cycle);
     return s != nullptr || exact ? s : latest_up_to(cycle);
   }
-  /// match(), but while `wait_more` (a JoinDeadline still open) nullptr
-  /// rather than an older sample: the caller waits for this cycle's.
-  const T* join(std::uint64_t cycle, bool exact, bool wait_more) const {
-    const T* s = find(cycle);
-    return s != nullptr || exact || wait_more ? s : latest_up_to(cycle);
-  }
   bool empty() const { return !any_; }
 
  private:
@@ -71,7 +65,8 @@ class CycleBuffer {
 /// cycle before's, every cycle. The budget runs from the moment the
 /// cycle's driving sample was first seen, and is meant to be a fraction
 /// of the period: past it the consumer serves with what it has (counted
-/// late), so a slow or dying producer costs its consumer no cycle.
+/// late), so a slow or dying producer costs its consumer no cycle. While
+/// it is open the consumer asks CycleBuffer::match for the exact cycle.
 class JoinDeadline {
  public:
   explicit JoinDeadline(std::int64_t budget_ns) : budget_ns_(budget_ns > 0 ? budget_ns : 0) {}

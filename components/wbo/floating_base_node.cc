@@ -127,7 +127,7 @@ void run_floating_base(runtime::Node& node) {
   // contact state. (One stiffness for all chattered at the Nyquist rate on
   // the hip yaws and the back at 500 Hz. Scaled by M_jj, the inertia with
   // every other DoF locked, `posture_inertia = diagonal`, the back and the
-  // hip pitches did: their I_j is 1/20-1/40 of M_jj, and the PD held them
+  // hip pitches did: their I_j is 1/20-1/47 of M_jj, and the PD held them
   // in a ±400 N m limit cycle for the first 1.5 s of every stand,
   // docs/YAMANE.md.)
   const double posture_w = 2.0 * M_PI * p.get_double("posture_frequency", 4.0, 0.01, 100.0);
@@ -336,15 +336,16 @@ void run_floating_base(runtime::Node& node) {
       continue;
     }
     if (!lockstep) join.start(d.cycle(), monotonic_ns());
-    const bool wait_more = !lockstep && join.open(monotonic_ns());
+    // This cycle's samples only, in lock-step or while the join wait lasts.
+    const bool exact = lockstep || join.open(monotonic_ns());
     unsigned degraded = 0;
-    const msg::BalanceCommand* bal = bals.join(d.cycle(), lockstep, wait_more);
+    const msg::BalanceCommand* bal = bals.match(d.cycle(), exact);
     if (bal == nullptr || !health.fresh(h_bal, d.cycle())) {
       if (bal == nullptr && health.live(h_bal)) continue;  // wait for it
       bal = nullptr;  // the COP at the centre of the feet
       degraded |= kNoBal;
     }
-    const msg::ReferenceSample* r = held_ref.pick(refs.join(d.cycle(), lockstep, wait_more), health.live(h_ref));
+    const msg::ReferenceSample* r = held_ref.pick(refs.match(d.cycle(), exact), health.live(h_ref));
     if (r == nullptr) continue;  // wait for it
     if (held_ref.held()) {
       degraded |= kNoRef;  // its producer is dead: the last one is held

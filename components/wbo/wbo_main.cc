@@ -222,7 +222,8 @@ int main(int argc, char** argv) {
       if (!state.pending()) continue;
       const msg::JointState& st = state.get();
       if (!lockstep) join.start(st.cycle(), monotonic_ns());
-      const bool wait_more = !lockstep && join.open(monotonic_ns());
+      // This cycle's samples only, in lock-step or while the join wait lasts.
+      const bool exact = lockstep || join.open(monotonic_ns());
       if (served_any && st.cycle() == last_served) {
         // The sim re-sent a state it is still waiting on: answer it again.
         cmd_out->write(cmd);
@@ -235,14 +236,14 @@ int main(int argc, char** argv) {
       constexpr unsigned kNoRef = 1u, kNoId = 2u, kNoCm = 4u;
       unsigned degraded = 0;
       const std::uint64_t k = st.cycle();
-      const msg::ReferenceSample* match = held_ref.pick(refs.join(k, lockstep, wait_more), health.live(h_ref));
+      const msg::ReferenceSample* match = held_ref.pick(refs.match(k, exact), health.live(h_ref));
       if (match == nullptr) continue;  // wait for it
       if (held_ref.held()) {
         degraded |= kNoRef;  // its producer is dead: the last one is held
       } else if (!health.fresh(h_ref, k)) {
         degraded |= kNoRef;  // stale (real time): the newest is held
       }
-      const msg::JointTorques* tau_id = with_id ? ids.join(k, lockstep, wait_more) : nullptr;
+      const msg::JointTorques* tau_id = with_id ? ids.match(k, exact) : nullptr;
       if (with_id && (tau_id == nullptr || !health.fresh(h_id, k))) {
         if (tau_id == nullptr && health.live(h_id)) continue;  // wait for it
         tau_id = nullptr;  // PD only (Calandra eq. 12 without tau_ID)
@@ -251,7 +252,7 @@ int main(int argc, char** argv) {
       std::array<const msg::ContactTorque*, kMaxExperts> cm{};
       bool cm_missing = false;
       for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
-        cm[e] = cms[e].join(k, lockstep, wait_more);
+        cm[e] = cms[e].match(k, exact);
         if (cm[e] != nullptr && health.fresh(h_cm[e], k)) continue;
         if (cm[e] == nullptr && health.live(h_cm[e])) {
           cm_missing = true;
@@ -275,7 +276,9 @@ int main(int argc, char** argv) {
       }
       bool late = ref.cycle() != st.cycle() && (degraded & kNoRef) == 0;
       late = late || (tau_id != nullptr && tau_id->cycle() != st.cycle());
-      for (std::size_t e = 0; with_cm && e < n_experts; ++e) late = late || (cm[e] != nullptr && cm[e]->cycle() != st.cycle());
+      for (std::size_t e = 0; with_cm && e < n_experts; ++e) {
+        late = late || (cm[e] != nullptr && cm[e]->cycle() != st.cycle());
+      }
       if (late) node.count_late();
       double* tau = cmd.torque().data();
       double* tau_pd = terms.tau_pd().data();

@@ -198,14 +198,13 @@ class PostureBlend {
 /// damper K_D sampled every dt and held over it is stable on an inertia I
 /// only while K_D dt / I < 2, so posture gains scaled by I_j (K_D = 2ζω I_j)
 /// keep that ratio at 2ζω dt whatever the feet do. M_jj, the inertia with
-/// every other DoF locked, is up to 40× larger on Atlas's back and hip
+/// every other DoF locked, is 20–47× larger on Atlas's back and hip
 /// pitches (13.5 against 0.44 kg m² on back_bky): gains scaled by it drove
 /// those joints into a limit cycle at the Nyquist rate, ±400 N m on the hip
-/// pitches, for the first second of every stand (docs/YAMANE.md).
+/// pitches, for the first 1.5 s of every stand (docs/YAMANE.md).
 class JointEffectiveInertia {
  public:
   explicit JointEffectiveInertia(int nu);  ///< nu = 6 + n_joints > 6; throws otherwise
-  int nu() const { return nu_; }
   /// I_j for the nu − 6 joints of `mass_matrix` (nu × nu, symmetric) into
   /// `out`. Returns false (out untouched) if M is not positive definite or
   /// not finite; throws on a size mismatch. No allocation.

@@ -248,7 +248,7 @@ Chatter chatter(const std::map<std::uint64_t, msg::TorqueCommand>& cmd, std::uin
 // (sec. V-A), over the first 2.5 s. Its gains are scaled per joint by the
 // inertia the joint's motor meets with the rest of the robot free (1 /
 // (M⁻¹)_jj, whole_body::JointEffectiveInertia). Scaled by M_jj instead
-// (`posture_inertia = diagonal`, up to 40× larger on the back and the hip
+// (`posture_inertia = diagonal`, 20-47× larger on the back and the hip
 // pitches) the same 4 Hz PD drove those joints into a limit cycle at the
 // Nyquist rate for the first second and a half, ±400 N m on the hip
 // pitches; the robot bounced 11 mm down at 500 Hz and 23 mm at 400 Hz,
@@ -543,14 +543,14 @@ TEST(Humanoid, SpoutMeetsTheBottle) {
   };
   std::uint64_t n_base = 0;
   Eigen::Vector3d f;
-  for (std::uint64_t c = first - std::min(first, kFtWindow); touching > 0 && c < first; ++c) {
+  for (std::uint64_t c = first - std::min(first, kFtWindow); c < first; ++c) {
     if (ft_force(c, f)) {
       ft_base += f;
       ++n_base;
     }
   }
   if (n_base > 0) ft_base /= static_cast<double>(n_base);
-  for (std::uint64_t c = first - std::min(first, kFtWindow); n_base > 0 && c < first; ++c) {
+  for (std::uint64_t c = first - std::min(first, kFtWindow); c < first; ++c) {
     if (ft_force(c, f)) ft_drift = std::max(ft_drift, (f - ft_base).norm());
   }
   std::uint64_t pressed_contact = 0, pressed_before = 0;

@@ -277,8 +277,8 @@ CommandDiff compare_commands(const RunRecord& a, const RunRecord& b, std::size_t
 
 /// How far the humanoid's pelvis may sink below its start in a swap run, m.
 /// Measured 1.4-1.6 mm in real time at 250 Hz and 2 mm at 400 Hz, swap or
-/// not (11-24 mm while the
-/// posture PD's gains were scaled by M_jj and chattered, docs/YAMANE.md).
+/// not (11-24 mm while the posture PD's gains were scaled by M_jj and
+/// chattered, docs/YAMANE.md).
 constexpr double kPelvisSagLimit = 0.01;
 /// How far it sank in `r`, m; < 0 if `r` has no humanoid.
 double pelvis_sag(const RunRecord& r) { return r.pelvis_z0 > 0 ? r.pelvis_z0 - r.pelvis_min_z : -1.0; }
@@ -880,7 +880,7 @@ TEST(LiveSwap, IdModelInRealTime) {
 // The chain state -> dynamics -> balance -> command takes about 0.8 ms at
 // the median; at 400 Hz, beside the sim's 0.8 ms step, this machine
 // missed 0.2-0.7 % of the cycles with or without a swap, at 250 Hz
-// 0-7 in 1 500, most on DAMON's 0.51 s beat (docs/SWAP.md). (250 Hz used
+// 0-8 in 1 500, most on DAMON's 0.51 s beat (docs/SWAP.md). (250 Hz used
 // to fell the robot: the posture PD's limit cycle, docs/YAMANE.md.)
 // SKINWBC_TEST_HUMANOID_RT_DT sets another tick.
 TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {

@@ -63,20 +63,6 @@ TEST(CycleBuffer, MatchIsExactInLockStepAndNewestUpToOtherwise) {
   ASSERT_NE(b.match(3, true), nullptr);
 }
 
-// While the join deadline is open the cycle's own sample or nothing; once
-// it has passed, the newest older one, as match() gives.
-TEST(CycleBuffer, JoinWaitsForTheCycleWhileTheDeadlineIsOpen) {
-  CycleBuffer<Sample, 4> b;
-  b.store({3, 3.0});
-  EXPECT_EQ(b.join(4, false, true), nullptr);
-  ASSERT_NE(b.join(4, false, false), nullptr);
-  EXPECT_EQ(b.join(4, false, false)->c, 3u);
-  EXPECT_EQ(b.join(4, true, false), nullptr);
-  b.store({4, 4.0});
-  ASSERT_NE(b.join(4, false, true), nullptr);
-  EXPECT_EQ(b.join(4, false, true)->c, 4u);
-}
-
 TEST(JoinDeadline, RunsFromTheCyclesFirstSightAndTellsTheWaitHowLong) {
   JoinDeadline d(500'000);  // 500 us
   EXPECT_FALSE(d.open(0));
