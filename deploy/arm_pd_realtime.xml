@@ -4,7 +4,7 @@
   control (Calandra eq. 12 without the ID term), on the wall clock at 1 kHz: the
   sim ticks every 1 ms, the newest command wins, and missed or late
   commands are counted. The sim (the "hardware") has CPU 0 to itself; the
-  trajectory source and the optimizer share CPU 1, all SCHED_FIFO.
+  trajectory source and the optimizer share CPU 1, all real-time (SCHED_RR).
 
     skinwbc_launch --graph deploy/arm_pd_realtime.xml
 

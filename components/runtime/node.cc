@@ -132,7 +132,7 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   }
   rt_priority_ = rt_priority;
   if (rt_priority > 0) {
-    // SCHED_FIFO itself waits for activation (set_state); memory is
+    // Real-time scheduling itself waits for activation (set_state); memory is
     // locked now, before the participant maps its segments.
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
       std::fprintf(stderr, "skinwbc '%s': warning: mlockall refused (%s)\n", name_.c_str(),
@@ -211,18 +211,28 @@ bool schedule_all_threads(int policy, int priority) {
 
 void Node::set_state(LifecycleState s) {
   state_ = s;
-  if (rt_priority_ > 0 && s == LifecycleState::kActive && !fifo_) {
+  if (rt_priority_ > 0 && s == LifecycleState::kActive && !realtime_) {
     // Every thread, the DDS ones included, from the first cycle on. Threads
     // started later by any of them inherit it.
-    fifo_ = true;
-    if (!schedule_all_threads(SCHED_FIFO, rt_priority_)) {
-      std::fprintf(stderr, "skinwbc '%s': warning: SCHED_FIFO %d refused (%s); running with normal scheduling\n",
+    //
+    // Round-robin, not FIFO: all of a node's threads share one priority
+    // and, pinned, one CPU, and some of Fast DDS 2.9.1's spin on a lock
+    // (try_lock, retry) that a sibling holds. Under SCHED_FIFO nothing
+    // preempts the spinner for its sibling, and the whole CPU stalls for
+    // good: about one graph-up in a hundred hung there while discovery
+    // ran, a Fast DDS thread of one node at 100 % and every lower priority
+    // on its CPU starved (docs/PERFORMANCE.md, "A livelock under
+    // SCHED_FIFO"). SCHED_RR lets the holder run after the spinner's time
+    // slice; against the other nodes' threads it is the same as FIFO.
+    realtime_ = true;
+    if (!schedule_all_threads(SCHED_RR, rt_priority_)) {
+      std::fprintf(stderr, "skinwbc '%s': warning: SCHED_RR %d refused (%s); running with normal scheduling\n",
                    name_.c_str(), rt_priority_, std::strerror(errno));
     }
-  } else if (fifo_ && (s == LifecycleState::kShutdown || s == LifecycleState::kError)) {
+  } else if (realtime_ && (s == LifecycleState::kShutdown || s == LifecycleState::kError)) {
     // Shutting down (a retired incumbent, a stopped graph) at normal
     // priority: tearing DDS down takes no CPU from a loop still running.
-    fifo_ = false;
+    realtime_ = false;
     schedule_all_threads(SCHED_OTHER, 0);
   }
   publish_status();

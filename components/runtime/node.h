@@ -16,7 +16,7 @@
 /// Parameters every component understands (read before the body's own):
 ///   status_period   s   period of the status sample            (0.1)
 ///   match_timeout   s   how long to wait for peers to match    (30)
-///   rt_priority     -   SCHED_FIFO priority of the whole process, DDS
+///   rt_priority     -   SCHED_RR priority of the whole process, DDS
 ///                       threads included, with memory locked; 0 = normal
 ///                       scheduling. Taken when the node turns active and
 ///                       given up when it shuts down: start-up (loading a
@@ -175,7 +175,7 @@ class Node {
   std::int64_t next_status_ns_ = 0;
   LifecycleState state_ = LifecycleState::kConfiguring;
   int rt_priority_ = 0;
-  bool fifo_ = false;  // SCHED_FIFO: from activation until it shuts down
+  bool realtime_ = false;  // SCHED_RR: from activation until it shuts down
   unsigned flags_ = 0;
   std::uint64_t cycle_ = 0;
   double sim_time_ = 0.0;

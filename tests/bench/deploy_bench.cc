@@ -205,7 +205,7 @@ int bench_failover() {
 
 int bench_realtime(double duration, int probe_us) {
   // The ID-model graph on the wall clock at 1 kHz, pinned as
-  // deploy/arm_pd_realtime.xml pins it: the sim alone on CPU 0 at FIFO 60,
+  // deploy/arm_pd_realtime.xml pins it: the sim alone on CPU 0 at priority 60,
   // the rest on CPU 1. In the middle, the ID model is swapped live for one
   // with the robot's true masses (mass_scale 1.2 -> 1.0: the CAD corrected).
   const std::string d = std::to_string(duration);
