@@ -62,39 +62,79 @@ class CycleBuffer {
 /// sample of the cycle it serves before it joins the newest older one. A
 /// consumer scheduled above its producers runs first on each driving
 /// sample, before they have answered it; without a wait it would join the
-/// cycle before's, every cycle. The budget runs from the moment the
-/// cycle's driving sample was first seen, and is meant to be a fraction
-/// of the period: past it the consumer serves with what it has (counted
-/// late), so a slow or dying producer costs its consumer no cycle. While
-/// it is open the consumer asks CycleBuffer::match for the exact cycle.
+/// cycle before's, every cycle.
+///
+/// The deadline is a point of the sim's cycle, not a time after the
+/// consumer woke: `fraction` of the period after the moment the cycle's
+/// joint state is published when the sim is quickest. The sim ticks on a
+/// grid dt apart, so a state's stamp_ns (the machine's monotonic clock)
+/// less cycle · dt is the grid plus that step's own time; the least of it
+/// over the cycles seen is the grid plus the quickest step. A state
+/// published late, or seen late, waits less, not the whole budget again:
+/// the rest of the period stays for the consumer's own computation and the
+/// command's way to the sim before its next tick. Past the deadline the
+/// consumer serves with what it has (counted late), so a slow or dying
+/// producer costs its consumer no cycle. While the deadline is open the
+/// consumer asks CycleBuffer::match for the exact cycle.
+///
+/// The grid estimate creeps later by 1/128 of a period per cycle, so that
+/// it follows the sim when an overrun shifts its grid (the deadline is
+/// early, never late, meanwhile). A state stamped after it was seen, or
+/// a second or more before (another host's clock), anchors the deadline
+/// at the moment of sight instead.
 class JoinDeadline {
  public:
-  explicit JoinDeadline(std::int64_t budget_ns) : budget_ns_(budget_ns > 0 ? budget_ns : 0) {}
-  /// `cycle` is pending; its budget starts at `now_ns` if it is a new one.
-  void start(std::uint64_t cycle, std::int64_t now_ns) {
+  /// `fraction` of the period, clamped to [0, 1); 0 waits for nothing.
+  explicit JoinDeadline(double fraction) : fraction_(fraction > 0.0 ? std::min(fraction, 0.999) : 0.0) {}
+  /// `cycle` is pending, its state published at `state_stamp_ns` and seen
+  /// at `now_ns`, the sim's period `period_s`; its deadline is set if it
+  /// is a new cycle.
+  void start(std::uint64_t cycle, std::int64_t state_stamp_ns, double period_s, std::int64_t now_ns) {
     if (started_ && cycle == cycle_) return;
     cycle_ = cycle;
-    since_ns_ = now_ns;
     started_ = true;
+    const auto period_ns = static_cast<std::int64_t>(period_s > 0.0 ? period_s * 1e9 : 0.0);
+    if (period_ns <= 0 || fraction_ <= 0.0) {
+      deadline_ns_ = now_ns;  // no period known yet, or no wait
+      return;
+    }
+    const std::int64_t offset = state_stamp_ns - static_cast<std::int64_t>(cycle) * period_ns;
+    grid_ns_ = have_grid_ ? std::min(offset, grid_ns_ + period_ns / 128) : offset;
+    have_grid_ = true;
+    const std::int64_t quickest = grid_ns_ + static_cast<std::int64_t>(cycle) * period_ns;
+    // No real-time path takes a second; a stamp that far off, or after
+    // the moment of sight, is another clock's.
+    constexpr std::int64_t kOtherClockNs = 1'000'000'000;
+    const bool on_this_clock = state_stamp_ns <= now_ns && now_ns - state_stamp_ns < kOtherClockNs;
+    deadline_ns_ = (on_this_clock ? quickest : now_ns) +
+                   static_cast<std::int64_t>(fraction_ * static_cast<double>(period_ns));
   }
   /// True while waiting for an input of the started cycle is in budget.
-  bool open(std::int64_t now_ns) const { return started_ && now_ns - since_ns_ < budget_ns_; }
+  bool open(std::int64_t now_ns) const { return started_ && now_ns < deadline_ns_; }
   /// How long the next input wait may block: what is left of the budget
   /// (at least 1 µs) while it is open, else `idle`.
   std::int64_t timeout_us(std::int64_t now_ns, std::int64_t idle_us) const {
     if (!open(now_ns)) return idle_us;
-    return std::max<std::int64_t>(1, (since_ns_ + budget_ns_ - now_ns + 999) / 1000);
+    return std::max<std::int64_t>(1, (deadline_ns_ - now_ns + 999) / 1000);
   }
   /// The cycle was served (or dropped): nothing is waited for.
   void stop() { started_ = false; }
   bool started() const { return started_; }
 
  private:
-  std::int64_t budget_ns_;
-  std::int64_t since_ns_ = 0;
+  double fraction_;
+  std::int64_t deadline_ns_ = 0;
+  std::int64_t grid_ns_ = 0;  // least stamp − cycle · dt seen, creeping later
+  bool have_grid_ = false;
   std::uint64_t cycle_ = 0;
   bool started_ = false;
 };
+
+/// The sim's period, s, from one of its states: its sim time is cycle · dt
+/// (0 for cycle 0, which carries no period).
+inline double period_of_state(std::uint64_t cycle, double sim_time) {
+  return cycle > 0 ? sim_time / static_cast<double>(cycle) : 0.0;
+}
 
 /// The newest sample of the topic that drives a component's cycle (the
 /// joint state), held until the component has served it. A sample replaced

@@ -7,10 +7,11 @@
 ///         reference (ReferenceSample) — the joints' reference of the cycle
 ///         all joined by cycle (`sync = lockstep`) or, in real time
 ///         (`latest`), the balance command and reference of the dynamics'
-///         cycle if they come within `join_wait_us` (500), else the newest
-///         older ones (counted late): the optimizer may then sit above the
-///         balance controller on its CPU and still join its own cycle's
-///         balance command
+///         cycle if they come by `join_deadline` (0.5) of the sim's period
+///         into its cycle (runtime::JoinDeadline), else the newest older ones
+///         (counted late): the optimizer may then sit above the balance
+///         controller on its CPU and still join its own cycle's balance
+///         command
 /// Writes: torque_command (TorqueCommand) — τ_J for the cycle
 ///         contact_forces (ContactForces) — optimised and measured contact
 ///         wrenches and COPs (Figs. 4, 5)
@@ -144,9 +145,10 @@ void run_floating_base(runtime::Node& node) {
   qo.torque_limit = Eigen::Map<const Eigen::VectorXd>(tau_max.data(), nj);
   const int expect_forces_readers = static_cast<int>(p.get_int("expect_forces_readers", 0, 0, 64));
   const auto stale_cycles = static_cast<std::uint64_t>(p.get_int("stale_cycles", 20, 1, 1'000'000));
-  // Real-time: how long to wait for the balance command and the reference
-  // of the dynamics' own cycle before joining the newest older ones (late).
-  const std::int64_t join_wait_us = p.get_int("join_wait_us", 500, 0, 1'000'000);
+  // Real-time: until what fraction of the period after the state's
+  // publication to wait for the balance command and the reference of the
+  // dynamics' own cycle before joining the newest older ones (late).
+  const double join_deadline = p.get_double("join_deadline", 0.5, 0.0, 0.95);
   const double rejoin_time = p.get_double("rejoin_time", 0.1, 0.0, 1e6);
   const bool rejoin_direct = p.get_choice("rejoin", "blend", {"blend", "direct"}) == "direct";
   const std::string dyn_topic = p.get_string("dynamics_topic", "dynamics");
@@ -296,7 +298,7 @@ void run_floating_base(runtime::Node& node) {
     node.cycle_done(st.cycle(), st.sim_time(), t1 - t0, t1 - st.stamp_ns());
   };
 
-  runtime::JoinDeadline join(join_wait_us * 1000);
+  runtime::JoinDeadline join(join_deadline);
   constexpr std::int64_t kIdleWaitUs = 100'000;
   while (node.ok()) {
     if (!wait.wait(std::chrono::microseconds(join.timeout_us(monotonic_ns(), kIdleWaitUs)))) {
@@ -335,7 +337,9 @@ void run_floating_base(runtime::Node& node) {
       dyn.clear();
       continue;
     }
-    if (!lockstep) join.start(d.cycle(), monotonic_ns());
+    if (!lockstep) {
+      join.start(d.cycle(), d.source_stamp_ns(), runtime::period_of_state(d.cycle(), d.sim_time()), monotonic_ns());
+    }
     // This cycle's samples only, in lock-step or while the join wait lasts.
     const bool exact = lockstep || join.open(monotonic_ns());
     unsigned degraded = 0;

@@ -19,13 +19,18 @@
 /// References, τ_ID and τ_CM are joined to states by cycle. In `sync =
 /// lockstep` the command for cycle k waits for each of cycle k
 /// (deterministic); in `sync = latest` it uses each one's sample of cycle k
-/// if it is there, else — once `join_wait_us` (500) have passed since the
-/// state came, or at once for an input whose producer is dead — the newest
-/// older one, and the cycle is counted as late. The wait lets the
-/// optimizer sit above its producers on their CPU (a replacement's
-/// start-up then cannot delay it): it blocks while they answer the state,
-/// where without it (`join_wait_us = 0`) it joined the cycle before's τ_ID
-/// in every cycle (1 248 of 1 250 at 250 Hz).
+/// if it is there, else — once `join_deadline` (0.5) of the sim's period
+/// has passed since the cycle's state is published when the sim is
+/// quickest, or at once for an input whose producer is dead — the newest
+/// older one, and the cycle is counted as late. The wait lets the optimizer sit above its producers on their CPU
+/// (a replacement's start-up then cannot delay it): it blocks while they
+/// answer the state, where without it (`join_deadline = 0`) it joined the
+/// cycle before's τ_ID in every cycle (1 248 of 1 250 at 250 Hz). The
+/// deadline is a point of the sim's cycle (runtime::JoinDeadline): τ_CM
+/// comes about 1 ms after the state at 250 Hz (the sim's sensors, the
+/// readers, the gating, the expert), which a fixed 500 µs from the
+/// optimizer's wake-up never waited for; and a state published late leaves
+/// less to wait, not the same again.
 ///
 /// Supervision (runtime/peer_health.h, docs/SUPERVISION.md): an input whose
 /// producers the supervisor reports dead (transitively) is not waited for:
@@ -106,9 +111,10 @@ int main(int argc, char** argv) {
     const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
     // Real-time mode: an input this many cycles older than the state is stale.
     const auto stale_cycles = static_cast<std::uint64_t>(p.get_int("stale_cycles", 20, 1, 1'000'000));
-    // Real-time mode: how long to wait for τ_ID, τ_CM and the reference of
-    // the state's own cycle before joining the newest older ones (late).
-    const std::int64_t join_wait_us = p.get_int("join_wait_us", 500, 0, 1'000'000);
+    // Real-time mode: until what fraction of the period after the state's
+    // publication to wait for τ_ID, τ_CM and the reference of the state's
+    // own cycle before joining the newest older ones (late).
+    const double join_deadline = p.get_double("join_deadline", 0.5, 0.0, 0.95);
     const auto kp = p.require_vector("kp", n, 0.0, 1e4);
     const auto kd = p.require_vector("kd", n, 0.0, 1e3);
     const auto tau_max = p.require_vector("tau_max", n, 0.0, 1e4);
@@ -187,7 +193,7 @@ int main(int argc, char** argv) {
     // Degraded service: the reference held, cycles counted, the status flag.
     runtime::HeldInput<msg::ReferenceSample> held_ref;
     runtime::DegradedServing serving(node);
-    runtime::JoinDeadline join(join_wait_us * 1000);
+    runtime::JoinDeadline join(join_deadline);
     constexpr std::int64_t kIdleWaitUs = 100'000;
 
     while (node.ok()) {
@@ -221,7 +227,9 @@ int main(int argc, char** argv) {
       node.count_missed(state.drain(*state_in));
       if (!state.pending()) continue;
       const msg::JointState& st = state.get();
-      if (!lockstep) join.start(st.cycle(), monotonic_ns());
+      if (!lockstep) {
+        join.start(st.cycle(), st.stamp_ns(), runtime::period_of_state(st.cycle(), st.sim_time()), monotonic_ns());
+      }
       // This cycle's samples only, in lock-step or while the join wait lasts.
       const bool exact = lockstep || join.open(monotonic_ns());
       if (served_any && st.cycle() == last_served) {

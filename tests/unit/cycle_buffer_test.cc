@@ -63,26 +63,79 @@ TEST(CycleBuffer, MatchIsExactInLockStepAndNewestUpToOtherwise) {
   ASSERT_NE(b.match(3, true), nullptr);
 }
 
-TEST(JoinDeadline, RunsFromTheCyclesFirstSightAndTellsTheWaitHowLong) {
-  JoinDeadline d(500'000);  // 500 us
+TEST(JoinDeadline, EndsAtAFractionOfThePeriodAfterTheQuickestPublicationAndTellsTheWaitHowLong) {
+  JoinDeadline d(0.5);  // half of a 4 ms period: 2 ms after the quickest publication
   EXPECT_FALSE(d.open(0));
   EXPECT_EQ(d.timeout_us(0, 100'000), 100'000);  // nothing started: the idle wait
-  d.start(7, 1'000'000);
-  EXPECT_TRUE(d.open(1'000'000));
-  EXPECT_EQ(d.timeout_us(1'200'000, 100'000), 300);
-  d.start(7, 1'400'000);  // the same cycle seen again: the budget does not restart
-  EXPECT_TRUE(d.open(1'499'999));
-  EXPECT_FALSE(d.open(1'500'000));
-  EXPECT_EQ(d.timeout_us(1'500'000, 100'000), 100'000);
-  EXPECT_EQ(d.timeout_us(1'499'999, 100'000), 1);  // never a zero wait while open
-  d.start(8, 1'600'000);  // the next cycle: a new budget
-  EXPECT_TRUE(d.open(2'000'000));
+  // State 10 published at 40.4 ms (grid 0.4 ms), seen at 40.7 ms: open
+  // until 42.4 ms.
+  d.start(10, 40'400'000, 0.004, 40'700'000);
+  EXPECT_TRUE(d.open(40'700'000));
+  EXPECT_EQ(d.timeout_us(40'700'000, 100'000), 1'700);
+  d.start(10, 40'400'000, 0.004, 42'000'000);  // the same cycle again: the deadline stands
+  EXPECT_TRUE(d.open(42'399'999));
+  EXPECT_FALSE(d.open(42'400'000));
+  EXPECT_EQ(d.timeout_us(42'400'000, 100'000), 100'000);
+  EXPECT_EQ(d.timeout_us(42'399'999, 100'000), 1);  // never a zero wait while open
   d.stop();
-  EXPECT_FALSE(d.open(2'000'000));
+  EXPECT_FALSE(d.open(40'700'000));
   EXPECT_FALSE(d.started());
-  JoinDeadline none(0);  // no wait: newest-wins at once
-  none.start(1, 0);
+  // State 11 published 1 ms late (45.4 ms against 44.4): the deadline is
+  // the cycle's, 46.4 ms (plus the estimate's creep of 1/128 period,
+  // 31.25 us), not 2 ms after its stamp.
+  d.start(11, 45'400'000, 0.004, 45'500'000);
+  EXPECT_EQ(d.timeout_us(45'500'000, 100'000), 932);
+  d.stop();
+  // Seen past the whole deadline (the consumer woke late): no wait at all.
+  d.start(12, 48'400'000, 0.004, 50'500'000);
+  EXPECT_FALSE(d.open(50'500'000));
+}
+
+TEST(JoinDeadline, TheGridFollowsAShiftedSimEarlyNeverLate) {
+  JoinDeadline d(0.5);
+  d.start(1, 4'400'000, 0.004, 4'500'000);  // grid 0.4 ms
+  d.stop();
+  // The sim overran and skipped a tick: from cycle 2 on its states come a
+  // whole period later (grid 4.4 ms). Each is seen 0.1 ms after its stamp.
+  // The estimate creeps after the grid by 1/128 of a period a cycle: no
+  // wait at first (deadline early), part of it half-way, all of it once
+  // caught up.
+  const auto wait_at = [&d](std::uint64_t k) {
+    const std::int64_t stamp = 4'400'000 + static_cast<std::int64_t>(k) * 4'000'000;
+    d.start(k, stamp, 0.004, stamp + 100'000);
+    const std::int64_t t = d.timeout_us(stamp + 100'000, 0);
+    d.stop();
+    return t;
+  };
+  EXPECT_EQ(wait_at(2), 0);
+  for (std::uint64_t k = 3; k < 100; ++k) wait_at(k);
+  const std::int64_t half = wait_at(100);
+  EXPECT_GT(half, 0);
+  EXPECT_LT(half, 1'900);
+  for (std::uint64_t k = 101; k < 300; ++k) wait_at(k);
+  EXPECT_EQ(wait_at(300), 1'900);
+}
+
+TEST(JoinDeadline, AStampOffThisClockAnchorsAtSight) {
+  JoinDeadline d(0.25);  // 1 ms of a 4 ms period
+  // A stamp after the moment of sight (another host's clock, ahead).
+  d.start(3, 9'000'000'000, 0.004, 2'000'000'000);
+  EXPECT_TRUE(d.open(2'000'999'999));
+  EXPECT_FALSE(d.open(2'001'000'000));
+  // A stamp seconds before sight (behind): from sight too.
+  d.start(4, 0, 0.004, 20'000'000'000);
+  EXPECT_TRUE(d.open(20'000'999'999));
+  EXPECT_FALSE(d.open(20'001'000'000));
+}
+
+TEST(JoinDeadline, NoFractionOrNoPeriodWaitsForNothing) {
+  JoinDeadline none(0.0);  // no wait: newest-wins at once
+  none.start(1, 0, 0.004, 0);
   EXPECT_FALSE(none.open(0));
+  JoinDeadline first(0.5);  // cycle 0 carries no period
+  first.start(0, 0, skinwbc::runtime::period_of_state(0, 0.0), 0);
+  EXPECT_FALSE(first.open(0));
+  EXPECT_DOUBLE_EQ(skinwbc::runtime::period_of_state(250, 1.0), 0.004);
 }
 
 // A stand-in for runtime::Reader: take() pops queued samples.
