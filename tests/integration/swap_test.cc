@@ -190,6 +190,20 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
   };
   const auto t0 = std::chrono::steady_clock::now();
   sup.up();
+  // The test's own readers are nobody's expected readers: wait until each
+  // has matched its writer (VOLATILE samples before that are lost), so a
+  // run is never compared on nothing. The first cycles may pass meanwhile;
+  // every check starts later.
+  {
+    const auto match_limit = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while ((cmd_in.matched() < 1 || state_in.matched() < 1 || ref_in.matched() < 1) &&
+           std::chrono::steady_clock::now() < match_limit) {
+      sup.step(std::chrono::milliseconds(1));
+      drain();
+    }
+    EXPECT_GE(ref_in.matched(), 1) << "the test's reference reader never matched (" << graph << ")";
+    EXPECT_GE(state_in.matched(), 1) << "the test's joint_state reader never matched (" << graph << ")";
+  }
   bool swapped = false;
   const auto limit = t0 + std::chrono::seconds(240);
   while (std::chrono::steady_clock::now() < limit && sup.step(std::chrono::milliseconds(1))) {
@@ -296,6 +310,10 @@ Tracking expect_tracking_no_worse(const RunRecord& inc, const RunRecord& repl, c
                                   std::size_t n_joints) {
   const Tracking t{tracking_rms(sw, 100, n_joints), tracking_rms(inc, 100, n_joints),
                    tracking_rms(repl, 100, n_joints)};
+  // NaN: the test recorded no state with its reference in that run (a
+  // bound against NaN would pass).
+  EXPECT_FALSE(std::isnan(t.inc)) << "no tracking recorded in the incumbent-only run";
+  EXPECT_FALSE(std::isnan(t.repl)) << "no tracking recorded in the replacement-only run";
   EXPECT_LE(t.sw, std::max(t.inc, t.repl) * 1.05);
   // The humanoid stands through the swap whatever the runs without it did
   // (one of them fell in real time once, tracking 0.874 rad, and the bound
@@ -635,7 +653,7 @@ TEST(LiveSwap, ChainedSwapsOfOneSlot) {
 
 /// `e` on the wall clock with a `dt` s tick, pinned as deploy/arm_pd_realtime.xml
 /// pins it: the sim (the hardware) alone on CPU 0, every other component on
-/// CPU 1, all SCHED_FIFO, the controllers reading the newest input
+/// CPU 1, all SCHED_RR, the controllers reading the newest input
 /// (`sync = latest`). `prio` gives each component its priority: the one
 /// the sim waits for (the optimizer) highest, so a state is answered before
 /// the components that prepare the next cycle's terms run.
@@ -774,6 +792,20 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
       << base_w.at << "; replacement alone:" << repl_w.at << ")";
   EXPECT_LE(falling_behind(sw), std::max(falling_behind(base), falling_behind(repl)))
       << "components fell behind or consumers degraded during the swap:" << event_list(sw);
+  // The optimizer served its cycles with their own inputs (its join
+  // deadline, `join_deadline`): a cycle served with an older τ_ID, τ_CM,
+  // balance command or reference counts as late. Without the join that was
+  // every cycle but one or two (1 248 of 1 250 in an ID-model run at
+  // 250 Hz, all of the humanoid's, all of the Calandra graph's). With it,
+  // per run of 1 250-1 500 cycles: 0-2 (ID model), 11-26 (humanoid), 0-66
+  // (Calandra: τ_CM comes about 1 ms after the state, 2.7 ms at its p99,
+  // past the deadline when the machine stalls). Bound: a quarter of the
+  // run, far from the loss of the join and clear of the noisy hours.
+  for (const RunRecord* r : {&base, &repl, &sw}) {
+    EXPECT_LE(r->wbo.late_inputs(), last / 4)
+        << "the optimizer joined older inputs than its cycle's in " << r->wbo.late_inputs() << " of "
+        << r->wbo.cycles() << " cycles (run " << (r == &base ? "incumbent alone" : r == &repl ? "replacement alone" : "swap") << ")";
+  }
   EXPECT_FALSE(sw.sim_damped);
   const double step_swap = max_step(sw, K - 1, K + 2, n_joints);
   const double step_run =
@@ -784,7 +816,7 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               "%llu without a fresh command, %llu of them in platform stalls (without the swap: %llu/%llu and "
               "%llu/%llu)%s; sim missed %llu in the whole run (%llu incumbent alone, %llu replacement alone); "
               "step at K %.4g N m (run's own %.4g); tracking rms %.5f rad (incumbent alone %.5f, replacement "
-              "alone %.5f); platform stalls: %s\n",
+              "alone %.5f); optimizer late %llu (incumbent alone %llu, replacement alone %llu); platform stalls: %s\n",
               what, static_cast<unsigned long long>(K), o.seconds, static_cast<unsigned long long>(from),
               static_cast<unsigned long long>(to), static_cast<unsigned long long>(seen),
               static_cast<unsigned long long>(stale.n), static_cast<unsigned long long>(stale.in_stall),
@@ -794,7 +826,8 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               static_cast<unsigned long long>(sw.sim.missed_cycles()),
               static_cast<unsigned long long>(base.sim.missed_cycles()),
               static_cast<unsigned long long>(repl.sim.missed_cycles()), step_swap, step_run, e.sw, e.inc, e.repl,
-              sw.stall_summary.c_str());
+              static_cast<unsigned long long>(sw.wbo.late_inputs()), static_cast<unsigned long long>(base.wbo.late_inputs()),
+              static_cast<unsigned long long>(repl.wbo.late_inputs()), sw.stall_summary.c_str());
   if (sw.pelvis_z0 > 0) {
     std::printf("real time, %s: pelvis at most %.1f mm below its start (incumbent alone %.1f, replacement alone %.1f)\n",
                 what, 1e3 * pelvis_sag(sw), 1e3 * pelvis_sag(base), 1e3 * pelvis_sag(repl));
@@ -871,8 +904,9 @@ TEST(LiveSwap, IdModelInRealTime) {
 // The humanoid's balance controller, pole placement -> LQR, at 250 Hz: the
 // sim alone on CPU 0; the ID model / state estimator, the balance
 // controller, the optimizer and the trajectory on CPU 1, the optimizer on
-// top so that a replacement's start-up cannot delay it. It waits up to
-// `join_wait_us` for the balance command of the dynamics' own cycle.
+// top so that a replacement's start-up cannot delay it. It waits until
+// `join_deadline` (half the period after the state) for the balance
+// command of the dynamics' own cycle.
 // Without that wait it ran first on each dynamics sample and took the
 // cycle before's command, every cycle: at 250 Hz that 4 ms of delay in the
 // balance loop made the pole-placement runs sag 69-76 mm and one swap run
