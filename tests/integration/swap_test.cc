@@ -797,14 +797,15 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   // balance command or reference counts as late. Without the join that was
   // every cycle but one or two (1 248 of 1 250 in an ID-model run at
   // 250 Hz, all of the humanoid's, all of the Calandra graph's). With it,
-  // per run of 1 250-1 500 cycles: 0-2 (ID model), 11-26 (humanoid), 0-66
-  // (Calandra: τ_CM comes about 1 ms after the state, 2.7 ms at its p99,
-  // past the deadline when the machine stalls). Bound: a quarter of the
-  // run, far from the loss of the join and clear of the noisy hours.
+  // per run of 1 250-1 500 cycles: 0-8 (ID model), 11-39 (humanoid),
+  // 13-125 (Calandra: τ_CM comes about 1 ms after the state, 2.7 ms at its
+  // p99, past the deadline when the machine stalls). Bound: a quarter of
+  // the run, far from the loss of the join and clear of the noisy hours.
   for (const RunRecord* r : {&base, &repl, &sw}) {
     EXPECT_LE(r->wbo.late_inputs(), last / 4)
         << "the optimizer joined older inputs than its cycle's in " << r->wbo.late_inputs() << " of "
-        << r->wbo.cycles() << " cycles (run " << (r == &base ? "incumbent alone" : r == &repl ? "replacement alone" : "swap") << ")";
+        << r->wbo.cycles() << " cycles (run "
+        << (r == &base ? "incumbent alone" : r == &repl ? "replacement alone" : "swap") << ")";
   }
   EXPECT_FALSE(sw.sim_damped);
   const double step_swap = max_step(sw, K - 1, K + 2, n_joints);
@@ -816,7 +817,8 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               "%llu without a fresh command, %llu of them in platform stalls (without the swap: %llu/%llu and "
               "%llu/%llu)%s; sim missed %llu in the whole run (%llu incumbent alone, %llu replacement alone); "
               "step at K %.4g N m (run's own %.4g); tracking rms %.5f rad (incumbent alone %.5f, replacement "
-              "alone %.5f); optimizer late %llu (incumbent alone %llu, replacement alone %llu); platform stalls: %s\n",
+              "alone %.5f); optimizer late %llu (incumbent alone %llu, replacement alone %llu); "
+              "platform stalls: %s\n",
               what, static_cast<unsigned long long>(K), o.seconds, static_cast<unsigned long long>(from),
               static_cast<unsigned long long>(to), static_cast<unsigned long long>(seen),
               static_cast<unsigned long long>(stale.n), static_cast<unsigned long long>(stale.in_stall),
@@ -826,7 +828,8 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               static_cast<unsigned long long>(sw.sim.missed_cycles()),
               static_cast<unsigned long long>(base.sim.missed_cycles()),
               static_cast<unsigned long long>(repl.sim.missed_cycles()), step_swap, step_run, e.sw, e.inc, e.repl,
-              static_cast<unsigned long long>(sw.wbo.late_inputs()), static_cast<unsigned long long>(base.wbo.late_inputs()),
+              static_cast<unsigned long long>(sw.wbo.late_inputs()),
+              static_cast<unsigned long long>(base.wbo.late_inputs()),
               static_cast<unsigned long long>(repl.wbo.late_inputs()), sw.stall_summary.c_str());
   if (sw.pelvis_z0 > 0) {
     std::printf("real time, %s: pelvis at most %.1f mm below its start (incumbent alone %.1f, replacement alone %.1f)\n",
