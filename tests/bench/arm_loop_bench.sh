@@ -14,7 +14,7 @@
 #   4. (part calandra_rt, not in the default PARTS) the full nine-process
 #      graph of Table II (deploy/arm_calandra.xml: sim with the bottle,
 #      trajectory, both readers, gating, GP expert, ID model, optimizer in
-#      pd_id_cm) in real time at 1 kHz, pinned and SCHED_FIFO (see
+#      pd_id_cm) in real time at 1 kHz, pinned and SCHED_RR (see
 #      rt_calandra_graph). Its contact model is trained first by
 #      `skinwbc_experiment calandra --tables 2 --reps 1` (about 2 min), whose
 #      PD+ID+CM graph is then made real-time.
