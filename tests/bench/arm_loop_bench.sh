@@ -35,7 +35,7 @@ tmp=$(mktemp -d /tmp/skinwbc_arm_loop.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 
 # deploy/arm_pd_bottle.xml on the wall clock, placed like arm_pd_realtime.xml:
-# the sim alone on CPU 0 (SCHED_FIFO 60); trajectory (50) and optimizer (55,
+# the sim alone on CPU 0 (real-time priority 60, SCHED_RR); trajectory (50) and optimizer (55,
 # newest state wins) on CPU 1; the readers (45) and the gating (40, newest
 # sample wins) also on CPU 1, below the control path, which does not use
 # them in this graph.

@@ -7,7 +7,7 @@
 #   2. real time at 500 Hz and at 1 kHz (and, as part rt400, at 400 Hz,
 #      the real-time swap test's rate) for RT_DURATION s each: missed
 #      cycles, late commands, sensor-to-command latency, pinned and
-#      SCHED_FIFO (see rt_graph).
+#      SCHED_RR (see rt_graph).
 # Usage: tests/bench/humanoid_loop_bench.sh [build-dir]   (default: build)
 # Environment: PARTS (default "lockstep rt500 rt1000"; also rt400), RT_DURATION (60).
 # DDS domains 95-98: clear of the test suite's 17-53.
@@ -21,7 +21,7 @@ trap 'rm -rf "$tmp"' EXIT
 deploy=$(pwd)/deploy
 
 # humanoid_stand.xml on the wall clock at period $2 s for $3 s: the sim alone
-# at the top of CPU 0 (SCHED_FIFO 60) with the trajectory below it (50);
+# at the top of CPU 0 (real-time priority 60, SCHED_RR) with the trajectory below it (50);
 # the control path on CPU 1: humanoid ID model 55, balance 54, optimizer 53;
 # every consumer newest-wins (sync = latest).
 rt_graph() {  # out.xml dt duration
@@ -66,7 +66,7 @@ lockstep() {
 }
 
 realtime() {  # dt domain title
-  echo "== real time at $3 ($rt_duration s, pinned, SCHED_FIFO) =="
+  echo "== real time at $3 ($rt_duration s, pinned, SCHED_RR) =="
   rt_graph "$tmp/rt.xml" "$1" "$rt_duration"
   local out
   out=$("$bin/skinwbc_launch" --graph "$tmp/rt.xml" --domain "$2")
