@@ -216,13 +216,13 @@ void Node::set_state(LifecycleState s) {
     // started later by any of them inherit it.
     //
     // Round-robin, not FIFO: all of a node's threads share one priority
-    // and, pinned, one CPU, and some of Fast DDS 2.9.1's spin on a lock
-    // (try_lock, retry) that a sibling holds. Under SCHED_FIFO nothing
-    // preempts the spinner for its sibling, and the whole CPU stalls for
-    // good: about one graph-up in a hundred hung there while discovery
-    // ran, a Fast DDS thread of one node at 100 % and every lower priority
-    // on its CPU starved (docs/PERFORMANCE.md, "A livelock under
-    // SCHED_FIFO"). SCHED_RR lets the holder run after the spinner's time
+    // and, pinned, one CPU, and a Fast DDS 2.9.1 thread can spin there
+    // (its profile: mutex lock, try_lock, unlock and a writer lookup, over
+    // and over) on what a starved sibling must do. Under SCHED_FIFO
+    // nothing preempts the spinner, and the CPU stalls for good: about one
+    // graph-up in a hundred hung there while discovery ran, every lower
+    // priority on that CPU starved (docs/PERFORMANCE.md, "A livelock under
+    // SCHED_FIFO"). SCHED_RR lets the siblings run after the spinner's time
     // slice; against the other nodes' threads it is the same as FIFO.
     realtime_ = true;
     if (!schedule_all_threads(SCHED_RR, rt_priority_)) {

@@ -145,9 +145,9 @@ void run_floating_base(runtime::Node& node) {
   qo.torque_limit = Eigen::Map<const Eigen::VectorXd>(tau_max.data(), nj);
   const int expect_forces_readers = static_cast<int>(p.get_int("expect_forces_readers", 0, 0, 64));
   const auto stale_cycles = static_cast<std::uint64_t>(p.get_int("stale_cycles", 20, 1, 1'000'000));
-  // Real-time: until what fraction of the period after the state's
-  // publication to wait for the balance command and the reference of the
-  // dynamics' own cycle before joining the newest older ones (late).
+  // Real-time: until what fraction of the period into the sim's cycle
+  // (runtime::JoinDeadline) to wait for the balance command and the
+  // reference of the dynamics' own cycle before joining older ones (late).
   const double join_deadline = p.get_double("join_deadline", 0.5, 0.0, 0.95);
   const double rejoin_time = p.get_double("rejoin_time", 0.1, 0.0, 1e6);
   const bool rejoin_direct = p.get_choice("rejoin", "blend", {"blend", "direct"}) == "direct";

@@ -22,9 +22,10 @@
 /// if it is there, else — once `join_deadline` (0.5) of the sim's period
 /// has passed since the cycle's state is published when the sim is
 /// quickest, or at once for an input whose producer is dead — the newest
-/// older one, and the cycle is counted as late. The wait lets the optimizer sit above its producers on their CPU
-/// (a replacement's start-up then cannot delay it): it blocks while they
-/// answer the state, where without it (`join_deadline = 0`) it joined the
+/// older one, and the cycle is counted as late. The wait lets the optimizer
+/// sit above its producers on their CPU (a replacement's start-up then
+/// cannot delay it): it blocks while they answer the state, where without
+/// it (`join_deadline = 0`) it joined the
 /// cycle before's τ_ID in every cycle (1 248 of 1 250 at 250 Hz). The
 /// deadline is a point of the sim's cycle (runtime::JoinDeadline): τ_CM
 /// comes about 1 ms after the state at 250 Hz (the sim's sensors, the
@@ -111,9 +112,9 @@ int main(int argc, char** argv) {
     const bool lockstep = p.get_choice("sync", "lockstep", {"lockstep", "latest"}) == "lockstep";
     // Real-time mode: an input this many cycles older than the state is stale.
     const auto stale_cycles = static_cast<std::uint64_t>(p.get_int("stale_cycles", 20, 1, 1'000'000));
-    // Real-time mode: until what fraction of the period after the state's
-    // publication to wait for τ_ID, τ_CM and the reference of the state's
-    // own cycle before joining the newest older ones (late).
+    // Real-time mode: until what fraction of the period into the sim's
+    // cycle (runtime::JoinDeadline) to wait for τ_ID, τ_CM and the
+    // reference of the state's own cycle before joining older ones (late).
     const double join_deadline = p.get_double("join_deadline", 0.5, 0.0, 0.95);
     const auto kp = p.require_vector("kp", n, 0.0, 1e4);
     const auto kd = p.require_vector("kd", n, 0.0, 1e3);

@@ -40,6 +40,7 @@
 #include "components/launcher/graph_edit.h"
 #include "components/launcher/process_group.h"
 #include "components/launcher/supervisor.h"
+#include "components/runtime/cycle_buffer.h"
 #include "components/runtime/inbox.h"
 #include "components/runtime/swap.h"
 #include "components/runtime/types.h"
@@ -201,6 +202,7 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
       sup.step(std::chrono::milliseconds(1));
       drain();
     }
+    EXPECT_GE(cmd_in.matched(), 1) << "the test's torque_command reader never matched (" << graph << ")";
     EXPECT_GE(ref_in.matched(), 1) << "the test's reference reader never matched (" << graph << ")";
     EXPECT_GE(state_in.matched(), 1) << "the test's joint_state reader never matched (" << graph << ")";
   }
@@ -674,11 +676,11 @@ GraphEdit realtime(GraphEdit e, double dt, int duration_s,
   return e;
 }
 
+/// The sim's period, s, from one of its states (0 for cycle 0).
+double period_of(const msg::JointState& s) { return runtime::period_of_state(s.cycle(), s.sim_time()); }
+
 /// The platform stall of `r` that overlaps the step before state `it`
 /// (StallProbe::in_step); nullptr if none.
-/// The sim's period, s, from one of its states after cycle 0: its sim time
-/// is cycle · dt.
-double period_of(const msg::JointState& s) { return s.sim_time() / static_cast<double>(s.cycle()); }
 
 const test::StallProbe::Stall* stall_in_step(const RunRecord& r,
                                             std::map<std::uint64_t, msg::JointState>::const_iterator it) {
@@ -797,11 +799,13 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   // balance command or reference counts as late. Without the join that was
   // every cycle but one or two (1 248 of 1 250 in an ID-model run at
   // 250 Hz, all of the humanoid's, all of the Calandra graph's). With it,
-  // per run of 1 250-1 500 cycles: 0-8 (ID model), 11-39 (humanoid),
-  // 13-125 (Calandra: τ_CM comes about 1 ms after the state, 2.7 ms at its
+  // per run of 1 250-1 500 cycles: 2-8 (ID model), 25-39 (humanoid),
+  // 44-125 (Calandra: τ_CM comes about 1 ms after the state, 2.7 ms at its
   // p99, past the deadline when the machine stalls). Bound: a quarter of
   // the run, far from the loss of the join and clear of the noisy hours.
+  // The optimizer's status must be there: a missing one counts nothing.
   for (const RunRecord* r : {&base, &repl, &sw}) {
+    EXPECT_GT(r->wbo.cycles(), 0u) << "no status of the optimizer recorded";
     EXPECT_LE(r->wbo.late_inputs(), last / 4)
         << "the optimizer joined older inputs than its cycle's in " << r->wbo.late_inputs() << " of "
         << r->wbo.cycles() << " cycles (run "
