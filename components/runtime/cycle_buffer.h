@@ -10,8 +10,10 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 
 namespace skinwbc::runtime {
 
@@ -66,10 +68,10 @@ class CycleBuffer {
 ///
 /// The deadline is a point of the sim's cycle, not a time after the
 /// consumer woke: `fraction` of the period after the moment the cycle's
-/// joint state is published when the sim is quickest. The sim ticks on a
+/// joint state is published when the sim is quick. The sim ticks on a
 /// grid dt apart, so a state's stamp_ns (the machine's monotonic clock)
-/// less cycle · dt is the grid plus that step's own time; the least of it
-/// over the cycles seen is the grid plus the quickest step. A state
+/// less cycle · dt is the grid plus that step's own time; a low quantile
+/// of it over the last states seen is the grid plus a quick step. A state
 /// published late, or seen late, waits less, not the whole budget again:
 /// the rest of the period stays for the consumer's own computation and the
 /// command's way to the sim before its next tick. Past the deadline the
@@ -77,13 +79,25 @@ class CycleBuffer {
 /// producer costs its consumer no cycle. While the deadline is open the
 /// consumer asks CycleBuffer::match for the exact cycle.
 ///
-/// The grid estimate creeps later by 1/128 of a period per cycle, so that
-/// it follows the sim when an overrun shifts its grid (the deadline is
-/// early, never late, meanwhile). A state stamped after it was seen, or
+/// The grid estimate is a low quantile (the 1/32) of the phases of the
+/// last kWindow states: each state's stamp − cycle · dt, moved by whole
+/// periods to within [−dt/4, 3dt/4) of the estimate it is read against.
+/// An overrun makes the sim skip whole ticks, which shifts stamp − cycle ·
+/// dt by whole periods and leaves the phase as it was, so the deadline
+/// stays on the sim's grid across it. A stretch of late states shorter
+/// than the window leaves the estimate alone (their deadlines stay the
+/// cycle's, not their stamps'); a sim slower for longer is followed once
+/// its quicker states have left the window. A state more than 3/4 of a
+/// period late reads as early; a few of them in the window do not move a
+/// quantile, as they would move a least value. A state that reads as
+/// early waits from its own stamp. A state stamped after it was seen, or
 /// a second or more before (another host's clock), anchors the deadline
 /// at the moment of sight instead.
 class JoinDeadline {
  public:
+  /// States the grid estimate remembers: a second at 250 Hz.
+  static constexpr std::size_t kWindow = 256;
+
   /// `fraction` of the period, clamped to [0, 1); 0 waits for nothing.
   explicit JoinDeadline(double fraction) : fraction_(fraction > 0.0 ? std::min(fraction, 0.999) : 0.0) {}
   /// `cycle` is pending, its state published at `state_stamp_ns` and seen
@@ -93,21 +107,47 @@ class JoinDeadline {
     if (started_ && cycle == cycle_) return;
     cycle_ = cycle;
     started_ = true;
-    const auto period_ns = static_cast<std::int64_t>(period_s > 0.0 ? period_s * 1e9 : 0.0);
+    // Rounded, not truncated: sim time / cycle may come out a hair under dt.
+    std::int64_t period_ns = period_s > 0.0 ? std::llround(period_s * 1e9) : 0;
     if (period_ns <= 0 || fraction_ <= 0.0) {
       deadline_ns_ = now_ns;  // no period known yet, or no wait
       return;
     }
-    const std::int64_t offset = state_stamp_ns - static_cast<std::int64_t>(cycle) * period_ns;
-    grid_ns_ = have_grid_ ? std::min(offset, grid_ns_ + period_ns / 128) : offset;
-    have_grid_ = true;
-    const std::int64_t quickest = grid_ns_ + static_cast<std::int64_t>(cycle) * period_ns;
     // No real-time path takes a second; a stamp that far off, or after
     // the moment of sight, is another clock's.
     constexpr std::int64_t kOtherClockNs = 1'000'000'000;
-    const bool on_this_clock = state_stamp_ns <= now_ns && now_ns - state_stamp_ns < kOtherClockNs;
-    deadline_ns_ = (on_this_clock ? quickest : now_ns) +
-                   static_cast<std::int64_t>(fraction_ * static_cast<double>(period_ns));
+    const std::int64_t fraction_ns = static_cast<std::int64_t>(fraction_ * static_cast<double>(period_ns));
+    if (!(state_stamp_ns <= now_ns && now_ns - state_stamp_ns < kOtherClockNs)) {
+      deadline_ns_ = now_ns + fraction_ns;
+      return;
+    }
+    // The first state, or another sim's (a period 0.1 % off): start over.
+    // Else the period first seen, so that a rounding's nanosecond does not
+    // move stamp − cycle · dt by a microsecond every thousand cycles.
+    if (count_ == 0 || std::abs(period_ns - period_ns_) > period_ns_ / 1000) {
+      period_ns_ = period_ns;
+      grid_ns_ = state_stamp_ns - static_cast<std::int64_t>(cycle) * period_ns;
+      count_ = 0;
+      next_ = 0;
+    }
+    period_ns = period_ns_;
+    const std::int64_t offset = state_stamp_ns - static_cast<std::int64_t>(cycle) * period_ns;
+    // This state's lateness after the grid, as a phase in [−dt/4, 3dt/4).
+    const std::int64_t quarter = period_ns / 4;
+    std::int64_t lateness = (offset - grid_ns_ + quarter) % period_ns;
+    if (lateness < 0) lateness += period_ns;
+    lateness -= quarter;
+    window_[next_] = grid_ns_ + lateness;
+    next_ = (next_ + 1) % kWindow;
+    count_ = std::min(count_ + 1, kWindow);
+    const auto n = static_cast<std::ptrdiff_t>(count_);
+    std::copy(window_.begin(), window_.begin() + n, scratch_.begin());
+    const auto rank = scratch_.begin() + n / 32;
+    std::nth_element(scratch_.begin(), rank, scratch_.begin() + n);
+    grid_ns_ = *rank;
+    // The moment this cycle's state is published when the sim is quick.
+    const std::int64_t behind = window_[(next_ + kWindow - 1) % kWindow] - grid_ns_;
+    deadline_ns_ = state_stamp_ns - std::max<std::int64_t>(behind, 0) + fraction_ns;
   }
   /// True while waiting for an input of the started cycle is in budget.
   bool open(std::int64_t now_ns) const { return started_ && now_ns < deadline_ns_; }
@@ -124,8 +164,14 @@ class JoinDeadline {
  private:
   double fraction_;
   std::int64_t deadline_ns_ = 0;
-  std::int64_t grid_ns_ = 0;  // least stamp − cycle · dt seen, creeping later
-  bool have_grid_ = false;
+  std::int64_t period_ns_ = 0;
+  std::int64_t grid_ns_ = 0;  // the window's 1/32 quantile: stamp − cycle · dt when the sim is quick
+  // The last states' stamp − cycle · dt, each moved by whole periods to
+  // within [−dt/4, 3dt/4) of the estimate it was read against.
+  std::array<std::int64_t, kWindow> window_{};
+  std::array<std::int64_t, kWindow> scratch_{};  // the quantile's workspace
+  std::size_t count_ = 0;
+  std::size_t next_ = 0;
   std::uint64_t cycle_ = 0;
   bool started_ = false;
 };

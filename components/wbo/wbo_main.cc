@@ -21,7 +21,7 @@
 /// (deterministic); in `sync = latest` it uses each one's sample of cycle k
 /// if it is there, else — once `join_deadline` (0.5) of the sim's period
 /// has passed since the cycle's state is published when the sim is
-/// quickest, or at once for an input whose producer is dead — the newest
+/// quick, or at once for an input whose producer is dead — the newest
 /// older one, and the cycle is counted as late. The wait lets the optimizer
 /// sit above its producers on their CPU (a replacement's start-up then
 /// cannot delay it): it blocks while they answer the state, where without

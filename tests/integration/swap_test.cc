@@ -799,10 +799,11 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   // balance command or reference counts as late. Without the join that was
   // every cycle but one or two (1 248 of 1 250 in an ID-model run at
   // 250 Hz, all of the humanoid's, all of the Calandra graph's). With it,
-  // per run of 1 250-1 500 cycles: 2-8 (ID model), 25-39 (humanoid),
-  // 44-125 (Calandra: τ_CM comes about 1 ms after the state, 2.7 ms at its
-  // p99, past the deadline when the machine stalls). Bound: a quarter of
-  // the run, far from the loss of the join and clear of the noisy hours.
+  // per run of 1 250-1 500 cycles (two passes): 0-19 (ID model), 9-22
+  // (humanoid), 12-42 (Calandra: τ_CM comes about 1 ms after the state,
+  // 2.7 ms at its p99, past the deadline when the machine stalls). Bound:
+  // a quarter of the run, far from the loss of the join and clear of the
+  // noisy hours.
   // The optimizer's status must be there: a missing one counts nothing.
   for (const RunRecord* r : {&base, &repl, &sw}) {
     EXPECT_GT(r->wbo.cycles(), 0u) << "no status of the optimizer recorded";

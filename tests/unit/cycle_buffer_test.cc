@@ -81,39 +81,64 @@ TEST(JoinDeadline, EndsAtAFractionOfThePeriodAfterTheQuickestPublicationAndTells
   EXPECT_FALSE(d.open(40'700'000));
   EXPECT_FALSE(d.started());
   // State 11 published 1 ms late (45.4 ms against 44.4): the deadline is
-  // the cycle's, 46.4 ms (plus the estimate's creep of 1/128 period,
-  // 31.25 us), not 2 ms after its stamp.
+  // the cycle's, 46.4 ms, not 2 ms after its stamp.
   d.start(11, 45'400'000, 0.004, 45'500'000);
-  EXPECT_EQ(d.timeout_us(45'500'000, 100'000), 932);
+  EXPECT_EQ(d.timeout_us(45'500'000, 100'000), 900);
   d.stop();
   // Seen past the whole deadline (the consumer woke late): no wait at all.
   d.start(12, 48'400'000, 0.004, 50'500'000);
   EXPECT_FALSE(d.open(50'500'000));
 }
 
-TEST(JoinDeadline, TheGridFollowsAShiftedSimEarlyNeverLate) {
-  JoinDeadline d(0.5);
-  d.start(1, 4'400'000, 0.004, 4'500'000);  // grid 0.4 ms
+// The wait left when state `k` is published `late_ns` after the grid of a
+// 4 ms sim (0.4 ms past each tick when quick) and seen 0.1 ms after that.
+std::int64_t wait_at(JoinDeadline& d, std::uint64_t k, std::int64_t late_ns, std::int64_t shift_ns = 0) {
+  const std::int64_t stamp = 400'000 + static_cast<std::int64_t>(k) * 4'000'000 + late_ns + shift_ns;
+  d.start(k, stamp, 0.004, stamp + 100'000);
+  const std::int64_t t = d.timeout_us(stamp + 100'000, 0);
   d.stop();
-  // The sim overran and skipped a tick: from cycle 2 on its states come a
-  // whole period later (grid 4.4 ms). Each is seen 0.1 ms after its stamp.
-  // The estimate creeps after the grid by 1/128 of a period a cycle: no
-  // wait at first (deadline early), part of it half-way, all of it once
-  // caught up.
-  const auto wait_at = [&d](std::uint64_t k) {
-    const std::int64_t stamp = 4'400'000 + static_cast<std::int64_t>(k) * 4'000'000;
-    d.start(k, stamp, 0.004, stamp + 100'000);
-    const std::int64_t t = d.timeout_us(stamp + 100'000, 0);
-    d.stop();
-    return t;
-  };
-  EXPECT_EQ(wait_at(2), 0);
-  for (std::uint64_t k = 3; k < 100; ++k) wait_at(k);
-  const std::int64_t half = wait_at(100);
-  EXPECT_GT(half, 0);
-  EXPECT_LT(half, 1'900);
-  for (std::uint64_t k = 101; k < 300; ++k) wait_at(k);
-  EXPECT_EQ(wait_at(300), 1'900);
+  return t;
+}
+
+TEST(JoinDeadline, StaysOnTheSimsGridWhenItSkipsTicks) {
+  JoinDeadline d(0.5);
+  for (std::uint64_t k = 1; k < 50; ++k) ASSERT_EQ(wait_at(d, k, 0), 1'900);
+  // The sim overran and skipped a tick: from cycle 50 on its states come
+  // a whole period later. Their phase is the same: the whole wait at once.
+  for (std::uint64_t k = 50; k < 400; ++k) ASSERT_EQ(wait_at(d, k, 0, 4'000'000), 1'900) << k;
+  // Three ticks more, and a quarter of a period's shift (a new grid):
+  // early at first, then the new grid once the old has left the window.
+  EXPECT_EQ(wait_at(d, 400, 0, 17'000'000), 900);
+  for (std::uint64_t k = 401; k < 400 + JoinDeadline::kWindow; ++k) wait_at(d, k, 0, 17'000'000);
+  EXPECT_EQ(wait_at(d, 400 + JoinDeadline::kWindow, 0, 17'000'000), 1'900);
+}
+
+TEST(JoinDeadline, AStretchOfLateStatesShorterThanTheWindowKeepsTheCyclesDeadline) {
+  JoinDeadline d(0.5);
+  for (std::uint64_t k = 1; k < 300; ++k) ASSERT_EQ(wait_at(d, k, 0), 1'900);
+  // 200 states in a row 0.7 ms late: each waits until its cycle's
+  // deadline, 1.2 ms after it is seen, not 1.9 ms.
+  for (std::uint64_t k = 300; k < 500; ++k) ASSERT_EQ(wait_at(d, k, 700'000), 1'200) << k;
+  EXPECT_EQ(wait_at(d, 500, 0), 1'900);
+  // A sim that stays slower is followed once its quick states have left
+  // the window.
+  std::uint64_t k = 501;
+  for (; k < 501 + JoinDeadline::kWindow; ++k) wait_at(d, k, 700'000);
+  EXPECT_EQ(wait_at(d, k, 700'000), 1'900);
+}
+
+TEST(JoinDeadline, AFewStatesMoreThanThreeQuartersOfAPeriodLateDoNotMoveTheGrid) {
+  JoinDeadline d(0.5);
+  for (std::uint64_t k = 1; k < 300; ++k) ASSERT_EQ(wait_at(d, k, 0), 1'900);
+  // Seven states 3.5 ms late read as 0.5 ms early: each waits from its
+  // own stamp, and the states after them keep the grid's deadline.
+  for (std::uint64_t k = 300; k < 600; ++k) {
+    if (k % 40 == 0) {
+      EXPECT_EQ(wait_at(d, k, 3'500'000), 1'900);
+    } else {
+      ASSERT_EQ(wait_at(d, k, 0), 1'900) << k;
+    }
+  }
 }
 
 TEST(JoinDeadline, AStampOffThisClockAnchorsAtSight) {
