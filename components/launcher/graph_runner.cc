@@ -72,7 +72,8 @@ GraphRunner::Member GraphRunner::make_member(const runtime::ComponentSpec& spec,
 GraphRunner::GraphRunner(RunnerOptions options)
     : options_(std::move(options)),
       graph_(runtime::load_graph(options_.graph_path)),
-      domain_(options_.domain >= 0 ? options_.domain : graph_.domain) {
+      domain_(options_.domain >= 0 ? options_.domain : graph_.domain),
+      progress_(options_.deadline_cycles) {
   if (options_.edit_spec) options_.edit_spec(graph_);
   check_graph(graph_);
   runtime::use_graph_qos(graph_);  // before anything starts (graph_check.h)
@@ -121,7 +122,7 @@ void GraphRunner::emit(EventKind kind, const std::string& component, pid_t pid, 
   e.text = text;
   e.steady = std::chrono::steady_clock::now();
   e.realtime_ns = runtime::realtime_ns();
-  e.cycle = sim_cycle_;
+  e.cycle = progress_.sim_cycle();
   e.sim_time = sim_time_;
   events_.push_back(e);
   if (options_.on_event) options_.on_event(events_.back());
@@ -140,8 +141,7 @@ void GraphRunner::spawn(Member& m) {
   m.running = true;
   m.stop_asked = false;
   m.active_seen = false;
-  m.late = false;
-  m.have_cycle = false;
+  ProgressWatch::reset(m.progress);
   statuses_.erase(m.name);  // the previous instance's is no news of this one
 }
 
@@ -206,17 +206,12 @@ void GraphRunner::poll() {
     if (m == nullptr) continue;
     const auto state = static_cast<LifecycleState>(scratch_.state());
     if (m->is_sim) {
-      if (sim_seen_ && scratch_.cycle() > sim_cycle_) {
-        sim_step_max_ = std::max(sim_step_max_, scratch_.cycle() - sim_cycle_);
-      }
-      sim_cycle_ = std::max(sim_cycle_, static_cast<std::uint64_t>(scratch_.cycle()));
+      progress_.sim(scratch_.cycle(), state == LifecycleState::kFinished);
       sim_time_ = scratch_.sim_time();
-      sim_seen_ = true;
-      sim_finished_ = state == LifecycleState::kFinished;
     }
     if (!m->active_seen && (state == LifecycleState::kActive || state == LifecycleState::kFinished)) {
       m->active_seen = true;
-      m->sim_at_advance = sim_cycle_;
+      progress_.activated(m->progress);
       emit(EventKind::kActive, m->name, m->pid, m->restarts, "");
     }
     // A consumer's own report that it runs without an input (PeerHealth).
@@ -226,15 +221,8 @@ void GraphRunner::poll() {
       emit(degraded ? EventKind::kDegraded : EventKind::kRecovered, m->name, m->pid, 0,
            degraded ? "serving without an input (status flag degraded)" : "all inputs back");
     }
-    if (m->active_seen && scratch_.cycles() > 0 &&
-        (!m->have_cycle || scratch_.cycle() > m->cycle)) {
-      m->have_cycle = true;
-      m->cycle = scratch_.cycle();
-      m->sim_at_advance = sim_cycle_;
-      if (m->late) {
-        m->late = false;
-        emit(EventKind::kRecovered, m->name, m->pid, 0, "its cycle advances again");
-      }
+    if (m->active_seen && scratch_.cycles() > 0 && progress_.report(m->progress, scratch_.cycle())) {
+      emit(EventKind::kRecovered, m->name, m->pid, 0, "its cycle advances again");
     }
   }
   for (auto& e : processes_.reap()) on_exit(e);
@@ -242,22 +230,11 @@ void GraphRunner::poll() {
 }
 
 void GraphRunner::check_deadlines() {
-  if (!sim_seen_ || sim_finished_) return;
-  // Statuses come every status period: a healthy component's newest cycle
-  // may trail the sim's newest by up to one period's advance (twice, for
-  // the two samples' phases).
-  const std::uint64_t allowance = options_.deadline_cycles + 2 * sim_step_max_;
   for (auto& m : members_) {
-    if (m.is_sim || !m.running || !m.active_seen || !m.have_cycle || m.late) continue;
-    // Behind: no advance while the sim advanced past the allowance, and
-    // its cycle that far behind the sim's (a status that reported a cycle
-    // ahead of the sim's newest report, at start-up, is not a stall).
-    if (sim_cycle_ > m.sim_at_advance + allowance && sim_cycle_ > m.cycle + allowance) {
-      m.late = true;
-      const long behind = static_cast<long>(sim_cycle_ - m.cycle);
-      emit(EventKind::kDeadlineMissed, m.name, m.pid, behind,
-           "cycle " + std::to_string(m.cycle) + " while the sim is at " + std::to_string(sim_cycle_));
-    }
+    if (m.is_sim || !m.running || !m.active_seen || !progress_.fell_behind(m.progress)) continue;
+    const std::uint64_t sim = progress_.sim_cycle();
+    emit(EventKind::kDeadlineMissed, m.name, m.pid, static_cast<long>(sim - m.progress.cycle),
+         "cycle " + std::to_string(m.progress.cycle) + " while the sim is at " + std::to_string(sim));
   }
 }
 

@@ -36,6 +36,7 @@
 
 #include "components/launcher/events.h"
 #include "components/launcher/process_group.h"
+#include "components/launcher/progress_watch.h"
 #include "components/runtime/dds.h"
 #include "components/runtime/params.h"
 
@@ -148,11 +149,8 @@ class GraphRunner {
     int restarts = 0;
     int spawns = 0;                // processes started for it so far
     bool active_seen = false;      // this instance reported active
-    bool late = false;             // in a deadline-missed episode
     bool degraded = false;         // its status flags kDegraded
-    bool have_cycle = false;
-    std::uint64_t cycle = 0;       // its newest reported cycle
-    std::uint64_t sim_at_advance = 0;  // the sim's cycle when `cycle` last moved
+    ProgressWatch::Track progress;  // its cycle against the sim's
   };
   /// A member for `spec`, whose process reads the graph file `graph_abs`.
   Member make_member(const runtime::ComponentSpec& spec, const std::string& graph_abs) const;
@@ -177,11 +175,8 @@ class GraphRunner {
   std::vector<Event> events_;
   skinwbc::msg::ComponentStatus scratch_{};
   // The sim's progress, for deadlines and event stamps.
-  std::uint64_t sim_cycle_ = 0;
+  ProgressWatch progress_;
   double sim_time_ = 0.0;
-  bool sim_seen_ = false;
-  bool sim_finished_ = false;
-  std::uint64_t sim_step_max_ = 0;  // largest advance between two sim statuses
 };
 
 /// The component name carried in a status sample.
