@@ -136,11 +136,14 @@ int run_agent(const AgentOptions& o) {
   std::string list;
   for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
 
+  // On the participant from its creation: set after it, the listener
+  // missed the peers discovered in between (a CI run's sim host logged
+  // none of the other hosts' components, only their loss at the end).
   DiscoveryLog discovery(o.host);
+  ro.participant_listener = &discovery;
   int rc = 0;
   try {
     GraphRunner runner(ro);
-    runner.participant().get()->set_listener(&discovery, dds::StatusMask::none());
     runtime::Reader<msg::GraphCommand> commands(runner.participant(), kCommandTopic,
                                                 runtime::qos::kEvents);
     say(o.host, "graph '" + graph.name + "', domain " + std::to_string(runner.domain()) +

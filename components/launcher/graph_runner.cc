@@ -87,7 +87,8 @@ GraphRunner::GraphRunner(RunnerOptions options)
   for (const auto& name : names_) members_.push_back(make_member(graph_.component(name), graph_abs));
   participant_ = std::make_unique<runtime::Participant>(
       "launcher", domain_,
-      options_.profile_path.empty() ? runtime::default_profile_path() : options_.profile_path);
+      options_.profile_path.empty() ? runtime::default_profile_path() : options_.profile_path,
+      options_.participant_listener);
   status_reader_ = std::make_unique<runtime::Reader<skinwbc::msg::ComponentStatus>>(
       *participant_, "status", runtime::qos::kStatus);
 }

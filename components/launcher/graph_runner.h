@@ -74,6 +74,9 @@ struct RunnerOptions {
   /// Applied to the parsed graph before anything starts: how a test sets
   /// restart policies a graph file does not state.
   std::function<void(runtime::GraphSpec&)> edit_spec;
+  /// Installed on the runner's participant at its creation
+  /// (runtime::Participant); it must outlive the runner, or be removed first.
+  eprosima::fastdds::dds::DomainParticipantListener* participant_listener = nullptr;
 };
 
 using StatusMap = std::map<std::string, skinwbc::msg::ComponentStatus>;

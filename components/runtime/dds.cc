@@ -48,7 +48,8 @@ std::string participant_profile_name() {
                  "127.0.0.1, the default) or 'udp' (UDP on 127.0.0.1 only)");
 }
 
-Participant::Participant(const std::string& name, int domain, const std::string& profile_path)
+Participant::Participant(const std::string& name, int domain, const std::string& profile_path,
+                         dds::DomainParticipantListener* listener)
     : name_(name), domain_(domain) {
   load_profile_once(profile_path);
   auto* factory = dds::DomainParticipantFactory::get_instance();
@@ -58,7 +59,8 @@ Participant::Participant(const std::string& name, int domain, const std::string&
     throw DdsError(profile_path + ": no participant profile named '" + participant_profile + "'");
   }
   qos.name(name);
-  participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain), qos);
+  participant_ =
+      factory->create_participant(static_cast<dds::DomainId_t>(domain), qos, listener, dds::StatusMask::none());
   if (participant_ == nullptr) {
     throw DdsError("cannot create DDS participant '" + name + "' on domain " +
                    std::to_string(domain));

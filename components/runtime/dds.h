@@ -10,6 +10,7 @@
 #include <fastdds/dds/core/condition/GuardCondition.hpp>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -78,7 +79,12 @@ class Participant {
  public:
   /// Loads `profile_path` (once per process) and creates a participant on
   /// `domain` from its "skinwbc_participant" profile, named `name`.
-  Participant(const std::string& name, int domain, const std::string& profile_path);
+  /// `listener`, if given, is installed at creation (no status mask: its
+  /// participant-discovery callback only), so it hears every discovery; one
+  /// set afterwards misses the peers found in between. It must outlive the
+  /// participant, or be removed before it goes.
+  Participant(const std::string& name, int domain, const std::string& profile_path,
+              dds::DomainParticipantListener* listener = nullptr);
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;

@@ -3,7 +3,11 @@
 // delivery of plain samples, and the input wait waking on data and shutdown.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <mutex>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "components/launcher/process_group.h"
 #include "components/runtime/clock.h"
@@ -139,6 +143,41 @@ TEST_F(DdsTest, HardCyclePathDoesNotAllocateOnTheCallingThread) {
   for (std::uint64_t k = 200; k < 1200; ++k) cycle(k, true);
   EXPECT_EQ(hard_loop, 0u) << "AsyncWriter::write / Inbox::take allocated";
   EXPECT_EQ(reader_side, 0u) << "Reader::take / InputWait::wait allocated";
+}
+
+// A listener handed to the participant at its creation hears a peer that
+// was on the domain first: the agents log every participant they find
+// (launcher/agent.cc), and one set after creation missed those found in
+// between.
+class DiscoveredNames : public runtime::dds::DomainParticipantListener {
+ public:
+  void on_participant_discovery(runtime::dds::DomainParticipant*,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    if (info.status == eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
+      std::lock_guard<std::mutex> lock(mu_);
+      names_.push_back(info.info.m_participantName.c_str());
+    }
+  }
+  bool heard(const std::string& name) {
+    std::lock_guard<std::mutex> lock(mu_);
+    return std::find(names_.begin(), names_.end(), name) != names_.end();
+  }
+
+ private:
+  std::mutex mu_;
+  std::vector<std::string> names_;
+};
+
+TEST_F(DdsTest, AListenerGivenAtCreationHearsAPeerThatWasThereFirst) {
+  runtime::Participant first("first", 160, runtime::default_profile_path());
+  DiscoveredNames names;
+  {
+    runtime::Participant late("late", 160, runtime::default_profile_path(), &names);
+    const auto until = std::chrono::steady_clock::now() + 20s;
+    while (!names.heard("first") && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(5ms);
+    EXPECT_TRUE(names.heard("first"));
+    late.get()->set_listener(nullptr, runtime::dds::StatusMask::none());
+  }
 }
 
 }  // namespace
