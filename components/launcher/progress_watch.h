@@ -76,8 +76,6 @@ class ProgressWatch {
   }
 
   std::uint64_t sim_cycle() const { return cycle_; }
-  bool sim_seen() const { return seen_; }
-  bool sim_finished() const { return finished_; }
 
  private:
   std::uint64_t deadline_cycles_;

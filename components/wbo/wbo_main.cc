@@ -25,13 +25,12 @@
 /// older one, and the cycle is counted as late. The wait lets the optimizer
 /// sit above its producers on their CPU (a replacement's start-up then
 /// cannot delay it): it blocks while they answer the state, where without
-/// it (`join_deadline = 0`) it joined the
-/// cycle before's τ_ID in every cycle (1 248 of 1 250 at 250 Hz). The
-/// deadline is a point of the sim's cycle (runtime::JoinDeadline): τ_CM
-/// comes about 1 ms after the state at 250 Hz (the sim's sensors, the
-/// readers, the gating, the expert), which a fixed 500 µs from the
-/// optimizer's wake-up never waited for; and a state published late leaves
-/// less to wait, not the same again.
+/// it (`join_deadline = 0`) it joined the cycle before's τ_ID in every
+/// cycle (1 248 of 1 250 at 250 Hz). The deadline is a point of the sim's
+/// cycle (runtime::JoinDeadline): τ_CM comes about 1 ms after the state at
+/// 250 Hz (the sim's sensors, the readers, the gating, the expert), which a
+/// fixed 500 µs from the optimizer's wake-up never waited for; and a state
+/// published late leaves less to wait, not the same again.
 ///
 /// Supervision (runtime/peer_health.h, docs/SUPERVISION.md): an input whose
 /// producers the supervisor reports dead (transitively) is not waited for:

@@ -681,7 +681,6 @@ double period_of(const msg::JointState& s) { return runtime::period_of_state(s.c
 
 /// The platform stall of `r` that overlaps the step before state `it`
 /// (StallProbe::in_step); nullptr if none.
-
 const test::StallProbe::Stall* stall_in_step(const RunRecord& r,
                                             std::map<std::uint64_t, msg::JointState>::const_iterator it) {
   const bool prev = it != r.state.begin() && std::prev(it)->first + 1 == it->first;
@@ -799,11 +798,11 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   // balance command or reference counts as late. Without the join that was
   // every cycle but one or two (1 248 of 1 250 in an ID-model run at
   // 250 Hz, all of the humanoid's, all of the Calandra graph's). With it,
-  // per run of 1 250-1 500 cycles (two passes): 0-19 (ID model), 9-22
-  // (humanoid), 12-42 (Calandra: τ_CM comes about 1 ms after the state,
-  // 2.7 ms at its p99, past the deadline when the machine stalls). Bound:
-  // a quarter of the run, far from the loss of the join and clear of the
-  // noisy hours.
+  // per run of 1 250-1 500 cycles (2026-12-20, six arm passes and fifteen
+  // humanoid runs): 0-20 (ID model), 9-87 (humanoid), 10-49 (Calandra:
+  // τ_CM comes about 1 ms after the state, 2.7 ms at its p99, past the
+  // deadline when the machine stalls). Bound: a quarter of the run, far
+  // from the loss of the join and clear of the noisy hours.
   // The optimizer's status must be there: a missing one counts nothing.
   for (const RunRecord* r : {&base, &repl, &sw}) {
     EXPECT_GT(r->wbo.cycles(), 0u) << "no status of the optimizer recorded";

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -154,17 +155,23 @@ class DiscoveredNames : public runtime::dds::DomainParticipantListener {
   void on_participant_discovery(runtime::dds::DomainParticipant*,
                                 eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
     if (info.status == eprosima::fastrtps::rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
-      std::lock_guard<std::mutex> lock(mu_);
-      names_.push_back(info.info.m_participantName.c_str());
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        names_.push_back(info.info.m_participantName.c_str());
+      }
+      heard_.notify_all();
     }
   }
-  bool heard(const std::string& name) {
-    std::lock_guard<std::mutex> lock(mu_);
-    return std::find(names_.begin(), names_.end(), name) != names_.end();
+  /// Waits up to `limit` for `name` to be discovered.
+  bool wait_for(const std::string& name, std::chrono::seconds limit) {
+    std::unique_lock<std::mutex> lock(mu_);
+    return heard_.wait_for(lock, limit,
+                           [&] { return std::find(names_.begin(), names_.end(), name) != names_.end(); });
   }
 
  private:
   std::mutex mu_;
+  std::condition_variable heard_;
   std::vector<std::string> names_;
 };
 
@@ -173,9 +180,7 @@ TEST_F(DdsTest, AListenerGivenAtCreationHearsAPeerThatWasThereFirst) {
   DiscoveredNames names;
   {
     runtime::Participant late("late", 160, runtime::default_profile_path(), &names);
-    const auto until = std::chrono::steady_clock::now() + 20s;
-    while (!names.heard("first") && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(5ms);
-    EXPECT_TRUE(names.heard("first"));
+    EXPECT_TRUE(names.wait_for("first", 20s));
     late.get()->set_listener(nullptr, runtime::dds::StatusMask::none());
   }
 }
