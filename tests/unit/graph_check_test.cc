@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <ostream>
 #include <set>
 #include <sstream>
 #include <string>
@@ -52,6 +53,9 @@ struct Bad {
   int line;              // the line it names
   const char* phrase;    // distinctive part of the message
 };
+
+// gtest names a case by this, not by a dump of the struct's bytes.
+void PrintTo(const Bad& b, std::ostream* os) { *os << b.file << " -> line " << b.line << ": " << b.phrase; }
 
 // One fault per file. Checked in the order parse -> check_graph, so each
 // file holds exactly its own fault and is otherwise a valid arm graph.
