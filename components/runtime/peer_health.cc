@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <unistd.h>
+#include <utility>
 
 #include "components/launcher/events.h"  // EventKind (header only)
 
@@ -51,9 +53,10 @@ int instance_of(const std::array<std::uint8_t, N>& a, const std::string& b) {
 
 }  // namespace
 
-PeerHealth::PeerHealth(Node& node) : PeerHealth(node.graph(), &node.participant()) {}
+PeerHealth::PeerHealth(Node& node) : PeerHealth(node.graph(), &node.participant(), node.name(), getpid()) {}
 
-PeerHealth::PeerHealth(const GraphSpec& graph, Participant* participant) : graph_(&graph) {
+PeerHealth::PeerHealth(const GraphSpec& graph, Participant* participant, std::string self, std::int64_t self_pid)
+    : graph_(&graph), self_(std::move(self)), self_pid_(self_pid), synced_(self_.empty()) {
   components_.reserve(graph.components.size());
   for (const auto& c : graph.components) {
     Component comp;
@@ -139,7 +142,8 @@ bool PeerHealth::topic_live(int t) const {
 void PeerHealth::recompute() {
   // The greatest fixed point: start from "alive", remove what waits on a
   // dead topic until nothing changes (a cycle of live components stays live).
-  for (auto& c : components_) c.live = c.alive;
+  // A log not yet whole says nothing (the class comment).
+  for (auto& c : components_) c.live = c.alive || !synced_;
   for (bool changed = true; changed;) {
     changed = false;
     for (auto& c : components_) {
@@ -165,6 +169,11 @@ void PeerHealth::recompute() {
 void PeerHealth::apply(const msg::GraphEvent& e) {
   using launcher::EventKind;
   ++events_seen_;
+  if (!synced_ && static_cast<EventKind>(e.kind()) == EventKind::kActive && e.pid() == self_pid_ &&
+      instance_of(e.subject(), self_) == 0) {
+    synced_ = true;  // the history before this event is all here
+    dirty_ = true;
+  }
   for (auto& c : components_) {
     const int k = instance_of(e.subject(), c.name);
     if (k < 0) continue;

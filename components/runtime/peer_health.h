@@ -20,6 +20,17 @@
 /// A live swap's replacement "X~k" counts as an instance of X: the slot's
 /// input stays live while the incumbent is retired and stopped.
 ///
+/// A consumer that starts while a graph runs (a restart, a swap's
+/// replacement) gets the log's history, and may take it in parts: a
+/// restarted optimizer once held 28 of the log's 55-odd events in its first
+/// cycles, among them an expert's "restarted" but not the "active" after it,
+/// and served a cycle without tau_CM although the expert was alive. So the log counts
+/// only once it holds this process's own kActive (its name, its pid): the
+/// supervisor writes that after everything before it, and a reliable reader
+/// takes a writer's samples in order. Until then every input is live (a
+/// lock-step consumer waits, as with no supervisor), and the event that
+/// completes the history wakes the loop like any other.
+///
 /// A producer that comes back is live from its kActive. (Live only from its
 /// first sample was tried: a restarted producer's first sample came 1.5-2.5 s
 /// after its kActive here, the humanoid's hold did not stand that long, and
@@ -60,11 +71,13 @@ inline constexpr unsigned kCycleDegraded = 2u;
 class PeerHealth {
  public:
   /// Reads the graph and `self`'s place in it from `node`, and creates the
-  /// "graph_events" reader on its participant.
+  /// "graph_events" reader on its participant. The log counts from the
+  /// node's own kActive event on (above).
   explicit PeerHealth(Node& node);
   /// The same from parts (unit tests): `participant` may be null (no
-  /// reader; feed events with apply()).
-  PeerHealth(const GraphSpec& graph, Participant* participant);
+  /// reader; feed events with apply()). With `self` empty the log counts
+  /// from its first event; else from the kActive of `self` with `self_pid`.
+  PeerHealth(const GraphSpec& graph, Participant* participant, std::string self = "", std::int64_t self_pid = 0);
 
   /// Declare one of this component's input topics (set-up only). Returns
   /// the index the other calls take. `stale_cycles` > 0: in real-time mode
@@ -101,6 +114,9 @@ class PeerHealth {
   bool alive(const std::string& name) const;
   /// Events applied so far.
   std::uint64_t events_seen() const { return events_seen_; }
+  /// The log holds this process's own kActive, so everything before it
+  /// (always true when built without a `self`).
+  bool synced() const { return synced_; }
   const std::string& topic(int input) const { return inputs_[static_cast<std::size_t>(input)].topic; }
 
  private:
@@ -143,6 +159,9 @@ class PeerHealth {
   msg::GraphEvent sample_{};
   std::uint64_t events_seen_ = 0;
   bool dirty_ = false;
+  std::string self_;                  // empty: synced from the start
+  std::int64_t self_pid_ = 0;
+  bool synced_ = true;
 };
 
 /// An input a consumer serves with its last sample once the input's

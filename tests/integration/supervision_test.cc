@@ -544,9 +544,10 @@ TEST(Supervision, ArmSurvivesEachKill) {
 // --------------------------------------------------------------------------
 // The liveness rules alone
 
-msg::GraphEvent event(EventKind kind, const std::string& who) {
+msg::GraphEvent event(EventKind kind, const std::string& who, std::int32_t pid = 0) {
   msg::GraphEvent e{};
   e.kind(static_cast<std::uint32_t>(kind));
+  e.pid(pid);
   std::copy(who.begin(), who.end(), e.subject().begin());
   return e;
 }
@@ -614,6 +615,44 @@ TEST(Supervision, PeerHealthIsTransitive) {
   rt.saw(rcm, 100);
   EXPECT_TRUE(rt.usable(rcm, 105));
   EXPECT_FALSE(rt.usable(rcm, 106));
+}
+
+TEST(Supervision, PeerHealthCountsTheLogFromItsOwnActive) {
+  // A restarted optimizer takes the log's history in parts: a prefix ending
+  // in an expert's "restarted" without its "active" must not make tau_cm
+  // dead. The history counts once it holds this instance's own kActive.
+  const auto graph = runtime::load_graph(kDeploy + "/arm_calandra.xml");
+  runtime::PeerHealth h(graph, nullptr, "wbo", 4242);
+  const int cm = h.watch("tau_cm");
+  EXPECT_FALSE(h.synced());
+  h.apply(event(EventKind::kActive, "expert0", 100));
+  h.apply(event(EventKind::kDied, "expert0", 100));
+  h.apply(event(EventKind::kRestarted, "expert0", 101));
+  EXPECT_FALSE(h.update()) << "a part of the history changes nothing";
+  EXPECT_TRUE(h.live(cm));
+  EXPECT_TRUE(h.alive("expert0"));
+  // Not ours: the dead instance's kActive, another component's, a replacement's.
+  h.apply(event(EventKind::kActive, "wbo", 4000));
+  h.apply(event(EventKind::kActive, "gating", 4242));
+  h.apply(event(EventKind::kActive, "wbo~1", 4242));
+  EXPECT_FALSE(h.update());
+  EXPECT_FALSE(h.synced());
+  EXPECT_TRUE(h.live(cm));
+  // Ours: everything before it is here, and the expert is still restarting.
+  h.apply(event(EventKind::kActive, "wbo", 4242));
+  EXPECT_TRUE(h.synced());
+  EXPECT_TRUE(h.update());
+  EXPECT_FALSE(h.live(cm)) << "expert0 is dead until its new instance is active";
+  h.apply(event(EventKind::kActive, "expert0", 101));
+  EXPECT_TRUE(h.update());
+  EXPECT_TRUE(h.live(cm));
+  // A replacement counts from its own kActive, by its own name.
+  runtime::PeerHealth r(graph, nullptr, "wbo~1", 5000);
+  const int rcm = r.watch("tau_cm");
+  r.apply(event(EventKind::kDied, "gating", 90));
+  r.apply(event(EventKind::kActive, "wbo~1", 5000));
+  EXPECT_TRUE(r.update());
+  EXPECT_FALSE(r.live(rcm)) << "tau_cm waits on the dead gating, through the expert";
 }
 
 TEST(Supervision, PeerHealthTellsApartTheWritersOfOneTopic) {
