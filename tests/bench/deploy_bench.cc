@@ -5,6 +5,7 @@
 ///   skinwbc_deploy_bench swap      live-swap takeover time (humanoid balance, lock-step)
 ///   skinwbc_deploy_bench failover  kill -9 of each humanoid component: to noticed, to restarted-active
 ///   skinwbc_deploy_bench realtime  60 s at 1 kHz in real time with a swap in the middle: missed cycles
+///   skinwbc_deploy_bench hangs --model M  graph-ups of the real-time Calandra graph: how many hang
 ///
 /// It reports; it asserts nothing (a benchmark's numbers depend on the
 /// machine and its load).
@@ -13,6 +14,7 @@
 #include <tinyxml2.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -312,6 +314,74 @@ int bench_realtime(double duration, int probe_us) {
   return 0;
 }
 
+/// Graph-ups of the real-time Calandra graph, placed as swap_test places it
+/// (the sim alone on CPU 0 at priority 60, the seven others on CPU 1, all
+/// SCHED_RR, 250 Hz), back to back, each run for `run_s` of sim time; a
+/// hang is a graph not up within `timeout_s` (docs/PERFORMANCE.md, "A
+/// livelock under SCHED_FIFO"). `model` is a GP contact model for expert0.
+int bench_hangs(const std::string& model, int reps, double timeout_s, double run_s) {
+  if (!fs::is_regular_file(model)) {
+    throw std::runtime_error("--model " + model +
+                             ": no such file (`skinwbc_experiment calandra` writes calandra_results/models/cm_bottle.model)");
+  }
+  const std::vector<std::array<std::string, 3>> placement = {
+      {"sim", "mode", "realtime"},      {"sim", "duration", std::to_string(run_s)},
+      {"sim", "dt", "0.004"},           {"sim", "rt_priority", "60"},
+      {"sim", "cpus", "0"},             {"wbo", "rt_priority", "58"},
+      {"wbo", "cpus", "1"},             {"wbo", "sync", "latest"},
+      {"id_model", "rt_priority", "56"}, {"id_model", "cpus", "1"},
+      {"id_model", "sync", "latest"},   {"ft_reader", "rt_priority", "55"},
+      {"ft_reader", "cpus", "1"},       {"skin_reader", "rt_priority", "54"},
+      {"skin_reader", "cpus", "1"},     {"gating", "rt_priority", "53"},
+      {"gating", "cpus", "1"},          {"gating", "sync", "latest"},
+      {"expert0", "rt_priority", "52"}, {"expert0", "cpus", "1"},
+      {"expert0", "sync", "latest"},    {"expert0", "model", fs::absolute(model).string()},
+      {"trajectory", "rt_priority", "50"}, {"trajectory", "cpus", "1"}};
+  launcher::SupervisorOptions so;
+  so.graph_path = edited("arm_calandra.xml", placement, "hangs");
+  so.domain = g_domain;
+  so.start_timeout_s = timeout_s;
+  std::printf("graph-ups of the real-time Calandra graph (8 processes, 250 Hz, %.2f s each); a hang: not up within "
+              "%.0f s\n",
+              run_s, timeout_s);
+  int hangs = 0, ups = 0;
+  std::vector<double> up_s;
+  const auto t_all = Steady::now();
+  for (int r = 0; r < reps; ++r) {
+    const auto t0 = Steady::now();
+    launcher::Supervisor sup(so);
+    try {
+      sup.up();
+    } catch (const launcher::LaunchError& e) {
+      ++hangs;
+      std::printf("  up %d: HANG after %.1f s: %s\n", r + 1, seconds_since(t0), e.what());
+      std::fflush(stdout);
+      launcher::clean_stale_shm();
+      continue;
+    }
+    ++ups;
+    up_s.push_back(seconds_since(t0));
+    const auto t_run = Steady::now();
+    while (!sup.sim_finished() && seconds_since(t_run) < run_s + 30.0 && sup.step(std::chrono::milliseconds(5))) {
+    }
+    sup.down("bench");
+    launcher::clean_stale_shm();
+    if ((r + 1) % 25 == 0) {
+      std::printf("  %d of %d graph-ups, %d hangs, %.0f s so far\n", r + 1, reps, hangs, seconds_since(t_all));
+      std::fflush(stdout);
+    }
+  }
+  const Stats s = stats(up_s);
+  std::printf("%d graph-ups in %.0f s: %d hangs; up in %.2f / %.2f / %.2f s (min / median / max of the %d that came "
+              "up)\n",
+              reps, seconds_since(t_all), hangs, s.min, s.median, s.max, ups);
+  if (hangs == 0 && reps >= 30) {  // the rule of three holds for 30 or more
+    std::printf("  none: a rate above %.2f %% would give none this often only 5 %% of the time (3 / %d)\n",
+                300.0 / reps, reps);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -333,15 +403,33 @@ int main(int argc, char** argv) {
   rt->add_option("--probe-us", probe_us,
                  "stall probe period, us (0: no probe; each wake-up costs the loop's CPUs about 12 us here)")
       ->check(CLI::Range(0, 100000));
+  auto* hg = app.add_subcommand("hangs", "graph-ups of the real-time Calandra graph, back to back: how many never come up");
+  std::string model;
+  hg->add_option("--model", model, "GP contact model for expert0 (e.g. calandra_results/models/cm_bottle.model)")
+      ->required();
+  int hang_reps = 100;
+  double hang_timeout = 10.0, hang_run = 0.5;
+  hg->add_option("--reps", hang_reps, "graph-ups")->check(CLI::PositiveNumber)->capture_default_str();
+  hg->add_option("--timeout", hang_timeout, "s a graph-up may take before it counts as a hang")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  hg->add_option("--run", hang_run, "s of sim time each graph runs once up")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  int rc = 0;
   try {
-    if (*up) return bench_up(reps);
-    if (*sw) return bench_swap(reps);
-    if (*fo) return bench_failover();
-    if (*rt) return bench_realtime(duration, probe_us);
+    if (*up) rc = bench_up(reps);
+    if (*sw) rc = bench_swap(reps);
+    if (*fo) rc = bench_failover();
+    if (*rt) rc = bench_realtime(duration, probe_us);
+    if (*hg) rc = bench_hangs(model, hang_reps, hang_timeout, hang_run);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skinwbc_deploy_bench: %s\n", e.what());
-    return 1;
+    rc = 1;
   }
-  return 0;
+  // Every supervisor (and its participant) is gone by now: what the last
+  // graph left in /dev/shm is no longer mapped by anyone, so it goes too.
+  launcher::clean_stale_shm();
+  return rc;
 }
