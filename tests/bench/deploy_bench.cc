@@ -29,6 +29,7 @@
 #include "components/launcher/supervisor.h"
 #include "components/runtime/inbox.h"
 #include "components/runtime/types.h"
+#include "tests/support/realtime_placement.h"
 #include "tests/support/stall_probe.h"
 
 using namespace skinwbc;
@@ -60,6 +61,17 @@ std::string edited(const std::string& name, const std::vector<std::array<std::st
   const std::string out = (dir / (tag + ".xml")).string();
   doc.SaveFile(out.c_str());
   return out;
+}
+
+/// The edits that place `places` (every component but the sim) as the
+/// real-time tests place them (tests/support/realtime_placement.h).
+template <std::size_t N>
+void place_others(const test::RealtimePlace (&places)[N], std::vector<std::array<std::string, 3>>& edits) {
+  for (const auto& p : places) {
+    edits.push_back({p.component, "rt_priority", std::to_string(p.priority)});
+    edits.push_back({p.component, "cpus", std::to_string(test::kRealtimeOthersCpu)});
+    if (p.sync_latest) edits.push_back({p.component, "sync", "latest"});
+  }
 }
 
 struct Stats {
@@ -210,22 +222,14 @@ int bench_realtime(double duration, int probe_us) {
   // deploy/arm_pd_realtime.xml pins it: the sim alone on CPU 0 at priority 60,
   // the rest on CPU 1. In the middle, the ID model is swapped live for one
   // with the robot's true masses (mass_scale 1.2 -> 1.0: the CAD corrected).
-  const std::string d = std::to_string(duration);
   launcher::SupervisorOptions so;
-  so.graph_path = edited("arm_pd_id.xml",
-                         {{{"sim", "mode", "realtime"},
-                           {"sim", "duration", d},
-                           {"sim", "rt_priority", "60"},
-                           {"sim", "cpus", "0"},
-                           {"trajectory", "rt_priority", "50"},
-                           {"trajectory", "cpus", "1"},
-                           {"id_model", "rt_priority", "52"},
-                           {"id_model", "cpus", "1"},
-                           {"id_model", "sync", "latest"},
-                           {"wbo", "sync", "latest"},
-                           {"wbo", "rt_priority", "55"},
-                           {"wbo", "cpus", "1"}}},
-                         "realtime");
+  std::vector<std::array<std::string, 3>> placement = {
+      {"sim", "mode", "realtime"},
+      {"sim", "duration", std::to_string(duration)},
+      {"sim", "rt_priority", std::to_string(test::kRealtimeSimPriority)},
+      {"sim", "cpus", std::to_string(test::kRealtimeSimCpu)}};
+  place_others(test::kIdModelRealtime, placement);
+  so.graph_path = edited("arm_pd_id.xml", placement, "realtime");
   so.domain = g_domain;
   // The platform's own stalls over the same run: the misses they explain
   // are the machine's (tests/support/stall_probe.h). --probe-us 0 runs
@@ -315,8 +319,8 @@ int bench_realtime(double duration, int probe_us) {
 }
 
 /// Graph-ups of the real-time Calandra graph, placed as swap_test places it
-/// (the sim alone on CPU 0 at priority 60, the seven others on CPU 1, all
-/// SCHED_RR, 250 Hz), back to back, each run for `run_s` of sim time; a
+/// (tests/support/realtime_placement.h: the sim alone on CPU 0, the seven
+/// others on CPU 1, all SCHED_RR, 250 Hz), back to back, each run for `run_s` of sim time; a
 /// hang is a graph not up within `timeout_s` (docs/PERFORMANCE.md, "A
 /// livelock under SCHED_FIFO"). `model` is a GP contact model for expert0.
 int bench_hangs(const std::string& model, int reps, double timeout_s, double run_s) {
@@ -324,19 +328,16 @@ int bench_hangs(const std::string& model, int reps, double timeout_s, double run
     throw std::runtime_error("--model " + model +
                              ": no such file (`skinwbc_experiment calandra` writes calandra_results/models/cm_bottle.model)");
   }
-  const std::vector<std::array<std::string, 3>> placement = {
-      {"sim", "mode", "realtime"},      {"sim", "duration", std::to_string(run_s)},
-      {"sim", "dt", "0.004"},           {"sim", "rt_priority", "60"},
-      {"sim", "cpus", "0"},             {"wbo", "rt_priority", "58"},
-      {"wbo", "cpus", "1"},             {"wbo", "sync", "latest"},
-      {"id_model", "rt_priority", "56"}, {"id_model", "cpus", "1"},
-      {"id_model", "sync", "latest"},   {"ft_reader", "rt_priority", "55"},
-      {"ft_reader", "cpus", "1"},       {"skin_reader", "rt_priority", "54"},
-      {"skin_reader", "cpus", "1"},     {"gating", "rt_priority", "53"},
-      {"gating", "cpus", "1"},          {"gating", "sync", "latest"},
-      {"expert0", "rt_priority", "52"}, {"expert0", "cpus", "1"},
-      {"expert0", "sync", "latest"},    {"expert0", "model", fs::absolute(model).string()},
-      {"trajectory", "rt_priority", "50"}, {"trajectory", "cpus", "1"}};
+  char dt[32];
+  std::snprintf(dt, sizeof dt, "%.6g", test::kCalandraRealtimeDt);
+  std::vector<std::array<std::string, 3>> placement = {
+      {"sim", "mode", "realtime"},
+      {"sim", "duration", std::to_string(run_s)},
+      {"sim", "dt", dt},
+      {"sim", "rt_priority", std::to_string(test::kRealtimeSimPriority)},
+      {"sim", "cpus", std::to_string(test::kRealtimeSimCpu)},
+      {"expert0", "model", fs::absolute(model).string()}};
+  place_others(test::kCalandraRealtime, placement);
   launcher::SupervisorOptions so;
   so.graph_path = edited("arm_calandra.xml", placement, "hangs");
   so.domain = g_domain;

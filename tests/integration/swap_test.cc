@@ -45,6 +45,7 @@
 #include "components/runtime/swap.h"
 #include "components/runtime/types.h"
 #include "tests/integration/harness.h"
+#include "tests/support/realtime_placement.h"
 #include "tests/support/stall_probe.h"
 
 #ifndef SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS
@@ -59,7 +60,7 @@ constexpr int kDomainArm = 140;
 constexpr int kDomainHumanoid = 141;
 constexpr int kDomainRealtime = 142;
 // The real-time tick of the Calandra graph (250 Hz): see arm_realtime.
-constexpr double kArmRealtimeDt = 0.004;
+constexpr double kArmRealtimeDt = test::kCalandraRealtimeDt;
 
 std::string deploy(const std::string& name) { return std::string(SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS) + "/" + name; }
 
@@ -666,11 +667,11 @@ GraphEdit realtime(GraphEdit e, double dt, int duration_s,
   e.params.insert(e.params.end(), {{"sim", "mode", "realtime"},
                                    {"sim", "duration", std::to_string(duration_s)},
                                    {"sim", "dt", dts},
-                                   {"sim", "rt_priority", "60"},
-                                   {"sim", "cpus", "0"}});
+                                   {"sim", "rt_priority", std::to_string(test::kRealtimeSimPriority)},
+                                   {"sim", "cpus", std::to_string(test::kRealtimeSimCpu)}});
   for (const auto& [name, p, sync] : prio) {
     e.params.emplace_back(name, "rt_priority", std::to_string(p));
-    e.params.emplace_back(name, "cpus", "1");
+    e.params.emplace_back(name, "cpus", std::to_string(test::kRealtimeOthersCpu));
     if (sync) e.params.emplace_back(name, "sync", "latest");
   }
   return e;
@@ -890,8 +891,8 @@ double arm_rt_dt() {
 TEST(LiveSwap, IdModelInRealTime) {
   test::TempDir dir;
   const double dt = arm_rt_dt();
-  const std::vector<std::tuple<std::string, int, bool>> prio = {
-      {"trajectory", 50, false}, {"id_model", 52, true}, {"wbo", 55, true}};
+  std::vector<std::tuple<std::string, int, bool>> prio;
+  for (const auto& p : test::kIdModelRealtime) prio.emplace_back(p.component, p.priority, p.sync_latest);
   const GraphEdit rt = realtime(edit(deploy("arm_pd_id.xml"), {}), dt, 6, prio);
   const GraphEdit fixed = realtime(edit(deploy("arm_pd_id.xml"), {{"id_model", "mass_scale", "1.0"}}), dt, 6, prio);
   launcher::SwapRequest req;
@@ -952,16 +953,12 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
 }
 
 // The Calandra graph on the wall clock: eight processes, the sim alone on
-// CPU 0 and the seven others on CPU 1.
+// CPU 0 and the seven others on CPU 1 (tests/support/realtime_placement.h,
+// by which the deploy benchmark places it too).
 GraphEdit arm_realtime(GraphEdit e) {
-  return realtime(std::move(e), arm_rt_dt(), 5,
-                  {{"wbo", 58, true},
-                   {"id_model", 56, true},
-                   {"ft_reader", 55, false},
-                   {"skin_reader", 54, false},
-                   {"gating", 53, true},
-                   {"expert0", 52, true},
-                   {"trajectory", 50, false}});
+  std::vector<std::tuple<std::string, int, bool>> prio;
+  for (const auto& p : test::kCalandraRealtime) prio.emplace_back(p.component, p.priority, p.sync_latest);
+  return realtime(std::move(e), arm_rt_dt(), 5, prio);
 }
 
 TEST_F(ArmSwap, GatingThresholdToSvmInRealTime) {
