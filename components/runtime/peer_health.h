@@ -23,13 +23,13 @@
 /// A consumer that starts while a graph runs (a restart, a swap's
 /// replacement) gets the log's history, and may take it in parts: a
 /// restarted optimizer once held 28 of the log's 55-odd events in its first
-/// cycles, among them an expert's "restarted" but not the "active" after it,
-/// and served a cycle without tau_CM although the expert was alive. So the log counts
-/// only once it holds this process's own kActive (its name, its pid): the
-/// supervisor writes that after everything before it, and a reliable reader
-/// takes a writer's samples in order. Until then every input is live (a
-/// lock-step consumer waits, as with no supervisor), and the event that
-/// completes the history wakes the loop like any other.
+/// cycles, among them an expert's "restarted" but not the "active" after
+/// it, and served a cycle without tau_CM although the expert was alive. So
+/// the log counts only once it holds this process's own kActive (its name,
+/// its pid): the supervisor writes that after everything before it, and a
+/// reliable reader takes a writer's samples in order. Until then every
+/// input is live (a lock-step consumer waits, as with no supervisor), and
+/// the event that completes the history wakes the loop like any other.
 ///
 /// A producer that comes back is live from its kActive. (Live only from its
 /// first sample was tried: a restarted producer's first sample came 1.5-2.5 s
