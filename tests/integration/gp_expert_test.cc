@@ -60,7 +60,11 @@ TEST(GpExpert, PredictsWhenActiveZeroOtherwiseJoinedByCycle) {
   runtime::Writer<msg::Wrench> ft(fx.participant(), "ft", runtime::qos::kControl);
   runtime::Writer<msg::ExpertActivation> gate(fx.participant(), "experts", runtime::qos::kControl);
   runtime::Reader<msg::ContactTorque> out(fx.participant(), "tau_cm", runtime::qos::kControl);
+  // Every writer matched on our side too: a sample written before that is
+  // lost, and the expert would wait for its cycle forever.
   ASSERT_TRUE(js.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(ft.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(gate.wait_matched(1, std::chrono::seconds(30)));
   ASSERT_TRUE(out.wait_matched(1, std::chrono::seconds(30)));
   fx.runner().wait_active(std::chrono::seconds(60));
 

@@ -42,6 +42,14 @@ TEST(WboModes, PdIdCmSumsTheActiveExpertsOfTheCycle) {
   runtime::Reader<msg::TorqueCommand> cmd(part, "torque_command", runtime::qos::kControl);
   ASSERT_TRUE(cmd.wait_matched(1, std::chrono::seconds(30)));
   fx.runner().wait_active(std::chrono::seconds(60));
+  // The wbo goes active once its readers match our writers; our writers
+  // match its readers on their own, maybe later, and a sample written
+  // before that is lost (a CI run waited 10 s for cycle 0's command).
+  ASSERT_TRUE(js.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(ref.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(id.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(cm.wait_matched(1, std::chrono::seconds(30)));
+  ASSERT_TRUE(cm2.wait_matched(1, std::chrono::seconds(30)));
 
   const double kp[4] = {40, 40, 20, 20}, kd[4] = {1, 1, 0.3, 0.4};
   runtime::dds::GuardCondition never;
