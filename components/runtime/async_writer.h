@@ -45,6 +45,9 @@ class AsyncWriter {
 
   const std::string& topic_name() const { return writer_.topic_name(); }
   int matched() const { return writer_.matched(); }
+  /// Block until `count` readers matched on this writer's side (what a
+  /// first write needs: a sample written before that is lost).
+  bool wait_matched(int count, std::chrono::milliseconds timeout) { return writer_.wait_matched(count, timeout); }
 
   /// Queue `sample` for writing; never waits for DDS.
   void write(const T& sample) {

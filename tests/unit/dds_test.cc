@@ -110,6 +110,9 @@ TEST_F(DdsTest, HardCyclePathDoesNotAllocateOnTheCallingThread) {
   runtime::Reader<msg::JointState> state_in(b, "js", runtime::qos::kControl);
   runtime::Writer<msg::TorqueCommand> cmd_out(b, "cmd", runtime::qos::kControl);
   runtime::Inbox<msg::TorqueCommand> cmd_in(a, "cmd", runtime::qos::kControl);
+  // Both writers matched on their own side: a sample written before that is
+  // lost, and the loop below would wait for it forever.
+  ASSERT_TRUE(state_out.wait_matched(1, 20s));
   ASSERT_TRUE(state_in.wait_matched(1, 20s));
   ASSERT_TRUE(cmd_out.wait_matched(1, 20s));
   runtime::dds::GuardCondition guard;
