@@ -63,17 +63,6 @@ std::string edited(const std::string& name, const std::vector<std::array<std::st
   return out;
 }
 
-/// The edits that place `places` (every component but the sim) as the
-/// real-time tests place them (tests/support/realtime_placement.h).
-template <std::size_t N>
-void place_others(const test::RealtimePlace (&places)[N], std::vector<std::array<std::string, 3>>& edits) {
-  for (const auto& p : places) {
-    edits.push_back({p.component, "rt_priority", std::to_string(p.priority)});
-    edits.push_back({p.component, "cpus", std::to_string(test::kRealtimeOthersCpu)});
-    if (p.sync_latest) edits.push_back({p.component, "sync", "latest"});
-  }
-}
-
 struct Stats {
   double min = 0, median = 0, max = 0;
 };
@@ -223,13 +212,8 @@ int bench_realtime(double duration, int probe_us) {
   // the rest on CPU 1. In the middle, the ID model is swapped live for one
   // with the robot's true masses (mass_scale 1.2 -> 1.0: the CAD corrected).
   launcher::SupervisorOptions so;
-  std::vector<std::array<std::string, 3>> placement = {
-      {"sim", "mode", "realtime"},
-      {"sim", "duration", std::to_string(duration)},
-      {"sim", "rt_priority", std::to_string(test::kRealtimeSimPriority)},
-      {"sim", "cpus", std::to_string(test::kRealtimeSimCpu)}};
-  place_others(test::kIdModelRealtime, placement);
-  so.graph_path = edited("arm_pd_id.xml", placement, "realtime");
+  // dt: the graph's own 1 ms.
+  so.graph_path = edited("arm_pd_id.xml", test::realtime_edits(0.001, duration, test::kIdModelRealtime), "realtime");
   so.domain = g_domain;
   // The platform's own stalls over the same run: the misses they explain
   // are the machine's (tests/support/stall_probe.h). --probe-us 0 runs
@@ -320,24 +304,17 @@ int bench_realtime(double duration, int probe_us) {
 
 /// Graph-ups of the real-time Calandra graph, placed as swap_test places it
 /// (tests/support/realtime_placement.h: the sim alone on CPU 0, the seven
-/// others on CPU 1, all SCHED_RR, 250 Hz), back to back, each run for `run_s` of sim time; a
-/// hang is a graph not up within `timeout_s` (docs/PERFORMANCE.md, "A
-/// livelock under SCHED_FIFO"). `model` is a GP contact model for expert0.
+/// others on CPU 1, all SCHED_RR, 250 Hz), back to back, each run for
+/// `run_s` of sim time; a hang is a graph not up within `timeout_s`
+/// (docs/PERFORMANCE.md, "A livelock under SCHED_FIFO"). `model` is a GP
+/// contact model for expert0.
 int bench_hangs(const std::string& model, int reps, double timeout_s, double run_s) {
   if (!fs::is_regular_file(model)) {
     throw std::runtime_error("--model " + model +
                              ": no such file (`skinwbc_experiment calandra` writes calandra_results/models/cm_bottle.model)");
   }
-  char dt[32];
-  std::snprintf(dt, sizeof dt, "%.6g", test::kCalandraRealtimeDt);
-  std::vector<std::array<std::string, 3>> placement = {
-      {"sim", "mode", "realtime"},
-      {"sim", "duration", std::to_string(run_s)},
-      {"sim", "dt", dt},
-      {"sim", "rt_priority", std::to_string(test::kRealtimeSimPriority)},
-      {"sim", "cpus", std::to_string(test::kRealtimeSimCpu)},
-      {"expert0", "model", fs::absolute(model).string()}};
-  place_others(test::kCalandraRealtime, placement);
+  auto placement = test::realtime_edits(test::kCalandraRealtimeDt, run_s, test::kCalandraRealtime);
+  placement.push_back({"expert0", "model", fs::absolute(model).string()});
   launcher::SupervisorOptions so;
   so.graph_path = edited("arm_calandra.xml", placement, "hangs");
   so.domain = g_domain;
@@ -345,8 +322,8 @@ int bench_hangs(const std::string& model, int reps, double timeout_s, double run
   std::printf("graph-ups of the real-time Calandra graph (8 processes, 250 Hz, %.2f s each); a hang: not up within "
               "%.0f s\n",
               run_s, timeout_s);
-  int hangs = 0, ups = 0;
-  std::vector<double> up_s;
+  int hangs = 0;
+  std::vector<double> up_s;  // one per graph that came up
   const auto t_all = Steady::now();
   for (int r = 0; r < reps; ++r) {
     const auto t0 = Steady::now();
@@ -360,7 +337,6 @@ int bench_hangs(const std::string& model, int reps, double timeout_s, double run
       launcher::clean_stale_shm();
       continue;
     }
-    ++ups;
     up_s.push_back(seconds_since(t0));
     const auto t_run = Steady::now();
     while (!sup.sim_finished() && seconds_since(t_run) < run_s + 30.0 && sup.step(std::chrono::milliseconds(5))) {
@@ -373,9 +349,9 @@ int bench_hangs(const std::string& model, int reps, double timeout_s, double run
     }
   }
   const Stats s = stats(up_s);
-  std::printf("%d graph-ups in %.0f s: %d hangs; up in %.2f / %.2f / %.2f s (min / median / max of the %d that came "
+  std::printf("%d graph-ups in %.0f s: %d hangs; up in %.2f / %.2f / %.2f s (min / median / max of the %zu that came "
               "up)\n",
-              reps, seconds_since(t_all), hangs, s.min, s.median, s.max, ups);
+              reps, seconds_since(t_all), hangs, s.min, s.median, s.max, up_s.size());
   if (hangs == 0 && reps >= 30) {  // the rule of three holds for 30 or more
     std::printf("  none: a rate above %.2f %% would give none this often only 5 %% of the time (3 / %d)\n",
                 300.0 / reps, reps);

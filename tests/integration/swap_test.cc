@@ -655,25 +655,11 @@ TEST(LiveSwap, ChainedSwapsOfOneSlot) {
 // -- real time ------------------------------------------------------------------
 
 /// `e` on the wall clock with a `dt` s tick, pinned as deploy/arm_pd_realtime.xml
-/// pins it: the sim (the hardware) alone on CPU 0, every other component on
-/// CPU 1, all SCHED_RR, the controllers reading the newest input
-/// (`sync = latest`). `prio` gives each component its priority: the one
-/// the sim waits for (the optimizer) highest, so a state is answered before
-/// the components that prepare the next cycle's terms run.
-GraphEdit realtime(GraphEdit e, double dt, int duration_s,
-                   const std::vector<std::tuple<std::string, int, bool>>& prio) {  // name, priority, has sync
-  char dts[32];
-  std::snprintf(dts, sizeof dts, "%.6g", dt);
-  e.params.insert(e.params.end(), {{"sim", "mode", "realtime"},
-                                   {"sim", "duration", std::to_string(duration_s)},
-                                   {"sim", "dt", dts},
-                                   {"sim", "rt_priority", std::to_string(test::kRealtimeSimPriority)},
-                                   {"sim", "cpus", std::to_string(test::kRealtimeSimCpu)}});
-  for (const auto& [name, p, sync] : prio) {
-    e.params.emplace_back(name, "rt_priority", std::to_string(p));
-    e.params.emplace_back(name, "cpus", std::to_string(test::kRealtimeOthersCpu));
-    if (sync) e.params.emplace_back(name, "sync", "latest");
-  }
+/// pins it (test::realtime_edits): the sim alone on CPU 0, every other
+/// component on CPU 1 at its priority in `others`, all SCHED_RR.
+template <typename Places>
+GraphEdit realtime(GraphEdit e, double dt, int duration_s, const Places& others) {
+  for (auto& [c, param, value] : test::realtime_edits(dt, duration_s, others)) e.params.emplace_back(c, param, value);
   return e;
 }
 
@@ -891,10 +877,9 @@ double arm_rt_dt() {
 TEST(LiveSwap, IdModelInRealTime) {
   test::TempDir dir;
   const double dt = arm_rt_dt();
-  std::vector<std::tuple<std::string, int, bool>> prio;
-  for (const auto& p : test::kIdModelRealtime) prio.emplace_back(p.component, p.priority, p.sync_latest);
-  const GraphEdit rt = realtime(edit(deploy("arm_pd_id.xml"), {}), dt, 6, prio);
-  const GraphEdit fixed = realtime(edit(deploy("arm_pd_id.xml"), {{"id_model", "mass_scale", "1.0"}}), dt, 6, prio);
+  const GraphEdit rt = realtime(edit(deploy("arm_pd_id.xml"), {}), dt, 6, test::kIdModelRealtime);
+  const GraphEdit fixed =
+      realtime(edit(deploy("arm_pd_id.xml"), {{"id_model", "mass_scale", "1.0"}}), dt, 6, test::kIdModelRealtime);
   launcher::SwapRequest req;
   req.target = "id_model";
   req.set = {{"mass_scale", "1.0"}};
@@ -931,10 +916,10 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
   const double dt = env ? std::atof(env) : 0.004;
   char dts[32];
   std::snprintf(dts, sizeof dts, "%.6g", dt);
-  const std::vector<std::tuple<std::string, int, bool>> prio = {
+  constexpr test::RealtimePlace kHumanoidRealtime[] = {
       {"wbo", 58, true}, {"humanoid_id", 56, true}, {"balance", 54, false}, {"trajectory", 50, false}};
   GraphEdit pole = realtime(edit(deploy("humanoid_stand.xml"), {{"balance", "dt", dts}, {"trajectory", "dt", dts}}),
-                            dt, 6, prio);
+                            dt, 6, kHumanoidRealtime);
   GraphEdit lqr = pole;
   lqr.params.emplace_back("balance", "design", "lqr");
   launcher::SwapRequest req;
@@ -955,11 +940,7 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
 // The Calandra graph on the wall clock: eight processes, the sim alone on
 // CPU 0 and the seven others on CPU 1 (tests/support/realtime_placement.h,
 // by which the deploy benchmark places it too).
-GraphEdit arm_realtime(GraphEdit e) {
-  std::vector<std::tuple<std::string, int, bool>> prio;
-  for (const auto& p : test::kCalandraRealtime) prio.emplace_back(p.component, p.priority, p.sync_latest);
-  return realtime(std::move(e), arm_rt_dt(), 5, prio);
-}
+GraphEdit arm_realtime(GraphEdit e) { return realtime(std::move(e), arm_rt_dt(), 5, test::kCalandraRealtime); }
 
 TEST_F(ArmSwap, GatingThresholdToSvmInRealTime) {
   const std::string graph = write_graph(*dir_, "gate_rt", arm_realtime(arm()));

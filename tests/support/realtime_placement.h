@@ -7,7 +7,13 @@
 /// highest, so a state is answered before the components that prepare the
 /// next cycle's terms run; the controllers read the newest input
 /// (`sync = latest`). swap_test's real-time swaps and skinwbc_deploy_bench
-/// (`realtime`, `hangs`) place their graphs by these tables, so they agree.
+/// (`realtime`, `hangs`) take their edits from realtime_edits(), so they
+/// agree.
+
+#include <array>
+#include <cstdio>
+#include <string>
+#include <vector>
 
 namespace skinwbc::test {
 
@@ -33,5 +39,31 @@ inline constexpr RealtimePlace kCalandraRealtime[] = {
 /// deploy/arm_pd_id.xml's components other than the sim.
 inline constexpr RealtimePlace kIdModelRealtime[] = {
     {"wbo", 55, true}, {"id_model", 52, true}, {"trajectory", 50, false}};
+
+/// A parameter edit: component, parameter, value.
+using ParamEdit = std::array<std::string, 3>;
+
+/// The edits that run a graph on the wall clock: its sim in real-time mode
+/// with tick `dt` for `duration_s`, placed as above, and each of `others`
+/// (RealtimePlace entries: every component but the sim) at its priority.
+template <typename Places>
+std::vector<ParamEdit> realtime_edits(double dt, double duration_s, const Places& others) {
+  auto g = [](double v) {
+    char s[32];
+    std::snprintf(s, sizeof s, "%.6g", v);
+    return std::string(s);
+  };
+  std::vector<ParamEdit> e = {{"sim", "mode", "realtime"},
+                              {"sim", "duration", g(duration_s)},
+                              {"sim", "dt", g(dt)},
+                              {"sim", "rt_priority", std::to_string(kRealtimeSimPriority)},
+                              {"sim", "cpus", std::to_string(kRealtimeSimCpu)}};
+  for (const RealtimePlace& p : others) {
+    e.push_back({p.component, "rt_priority", std::to_string(p.priority)});
+    e.push_back({p.component, "cpus", std::to_string(kRealtimeOthersCpu)});
+    if (p.sync_latest) e.push_back({p.component, "sync", "latest"});
+  }
+  return e;
+}
 
 }  // namespace skinwbc::test
