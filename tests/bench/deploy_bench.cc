@@ -276,7 +276,7 @@ int bench_realtime(double duration, int probe_us) {
               static_cast<unsigned long long>(sim->late_inputs()), sim->latency_us_p99());
   if (probe) probe->stop();
   std::sort(ticks.begin(), ticks.end(), [](const Tick& a, const Tick& b) { return a.cycle < b.cycle; });
-  std::uint64_t states = 0, stale = 0, in_stall = 0;
+  std::uint64_t states = 0, stale = 0, in_stall = 0, in_kernel = 0;
   for (std::size_t i = 1; i < ticks.size(); ++i) {
     if (ticks[i].cycle == 0) continue;  // cycle 0, re-sent until the first command
     ++states;
@@ -285,12 +285,16 @@ int bench_realtime(double duration, int probe_us) {
     const std::int64_t prev = ticks[i - 1].cycle + 1 == ticks[i].cycle ? ticks[i - 1].stamp_ns : -1;
     if (probe && test::StallProbe::in_step(probe->stalls(), prev, ticks[i].stamp_ns, 1'000'000) != nullptr) {
       ++in_stall;
+    } else if (probe && test::StallProbe::first_run_overlapping(
+                            probe->runs(), (prev >= 0 ? prev : ticks[i].stamp_ns - 2'000'000) - 1'000'000,
+                            ticks[i].stamp_ns) != nullptr) {
+      ++in_kernel;  // from the tick of the state before: as swap_test counts it
     }
   }
   std::printf("  states without a fresh command (no new command at the tick, or a late one): %llu of %llu, %llu of "
-              "them in a step the platform stalled\n",
+              "them in a step the platform stalled, %llu of the others while a kernel memory thread ran\n",
               static_cast<unsigned long long>(stale), static_cast<unsigned long long>(states),
-              static_cast<unsigned long long>(in_stall));
+              static_cast<unsigned long long>(in_stall), static_cast<unsigned long long>(in_kernel));
   if (probe) {
     std::printf("  platform stalls (no thread of ours could run for over 0.3 ms; probe every %d us): %s\n", probe_us,
                 probe->summary().c_str());

@@ -116,6 +116,9 @@ struct RunRecord {
   double wall_s = 0.0;
   // Real-time runs: the platform's stalls over the run (StallProbe).
   std::vector<test::StallProbe::Stall> stalls;
+  // ... and the runs of the kernel's memory threads (kdamond on this VM).
+  std::vector<test::StallProbe::Run> kernel_runs;
+  std::vector<std::string> kernel_threads;  // by StallProbe::Run::thread
   std::string stall_summary;
   std::vector<launcher::Event> events;
   std::string run_dir;  // the supervisor's: component logs in run_dir/log/
@@ -244,6 +247,8 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
   if (probe) {
     probe->stop();
     run.stalls = probe->stalls();
+    run.kernel_runs = probe->runs();
+    for (const auto& w : probe->watched()) run.kernel_threads.push_back(w.name);
     run.stall_summary = probe->summary();
   }
   return run;
@@ -692,14 +697,29 @@ double published_late_us(const RunRecord& r, std::map<std::uint64_t, msg::JointS
   return (offset(it->second) - least) * 1e-3;
 }
 
+/// The run of a kernel memory thread (StallProbe::runs) in the time the
+/// command before state `it` was made in: from the tick of the state
+/// before it (a period before that state was out, at the latest) to `it`.
+/// A run there slows the sim's step or the chain after it (docs/SWAP.md,
+/// "The kernel's memory monitor"); nullptr if none.
+const test::StallProbe::Run* kernel_run_in_step(const RunRecord& r,
+                                                std::map<std::uint64_t, msg::JointState>::const_iterator it) {
+  const bool prev = it != r.state.begin() && std::prev(it)->first + 1 == it->first;
+  const auto period = static_cast<std::int64_t>(period_of(it->second) * 1e9);
+  const std::int64_t from = (prev ? std::prev(it)->second.stamp_ns() : it->second.stamp_ns() - 2 * period) - period;
+  return test::StallProbe::first_run_overlapping(r.kernel_runs, from, it->second.stamp_ns());
+}
+
 /// The states of `r` in [from, to] without a fresh command: `n` in all,
-/// `in_stall` of them in a step the platform stalled (StallProbe); `at`
-/// lists the first few, each with its stall or with how long after the
-/// state before it the command for that state was written.
+/// `in_stall` of them in a step the platform stalled (StallProbe),
+/// `in_kernel` of the others in one in which a kernel memory thread ran;
+/// `at` lists the first few, each with its stall, its kernel thread's run,
+/// or how long after the state before it the command for that state was
+/// written.
 struct Stale {
-  std::uint64_t n = 0, in_stall = 0;
+  std::uint64_t n = 0, in_stall = 0, in_kernel = 0;
   std::string at;
-  std::uint64_t ours() const { return n - in_stall; }
+  std::uint64_t ours() const { return n - in_stall - in_kernel; }
 };
 Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
   Stale st;
@@ -708,13 +728,21 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
     if (msg::fresh_command(it->second)) continue;
     ++st.n;
     const auto* stall = stall_in_step(r, it);
+    const auto* kernel = stall == nullptr ? kernel_run_in_step(r, it) : nullptr;
     if (stall != nullptr) ++st.in_stall;
+    if (kernel != nullptr) ++st.in_kernel;
     if (st.at.size() > 600) continue;
     char buf[160];
     if (stall != nullptr) {
       std::snprintf(buf, sizeof buf, " %llu (platform stall %.2f ms on cpu%d)",
                     static_cast<unsigned long long>(it->first),
                     static_cast<double>(stall->end_ns - stall->begin_ns) * 1e-6, stall->cpu);
+    } else if (kernel != nullptr) {
+      std::snprintf(buf, sizeof buf, " %llu (%s ran %.2f ms, %.1f to %.1f ms before the state)",
+                    static_cast<unsigned long long>(it->first), r.kernel_threads.at(kernel->thread).c_str(),
+                    static_cast<double>(kernel->ran_ns) * 1e-6,
+                    static_cast<double>(it->second.stamp_ns() - kernel->begin_ns) * 1e-6,
+                    static_cast<double>(it->second.stamp_ns() - kernel->end_ns) * 1e-6);
     } else if (auto c = r.cmd.find(it->first - 1); c != r.cmd.end() && it != r.state.begin() &&
                                                      std::prev(it)->first + 1 == it->first) {
       std::snprintf(buf, sizeof buf, " %llu (state %llu out %.0f us later after its tick than the quickest nearby, "
@@ -741,7 +769,9 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
 ///    machine holds the graph's rate (`holds_rate`; not the humanoid's);
 ///  - the swap adds no missed cycles. A cycle missed in a step where the
 ///    platform stalled a CPU (no thread of ours could run for over 0.3 ms,
-///    StallProbe) is the machine's, and is not counted. The others are held
+///    StallProbe), or where a kernel memory thread ran (kdamond: it slows
+///    the other CPU 2-3x on this VM, docs/SWAP.md), is the machine's, and
+///    is not counted. The others are held
 ///    to the same window of the runs without the swap plus its spread (a
 ///    Poisson bound, 4 standard deviations, +2): this 2-core VM also misses
 ///    the odd cycle with no swap and no stall (docs/SWAP.md);
@@ -776,7 +806,8 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   const double mean = static_cast<double>(alone);
   EXPECT_LE(static_cast<double>(stale.ours()), mean + 4.0 * std::sqrt(mean) + 2.0)
       << "the swap added missed cycles, at" << stale.at << " (request " << requested_at << ", takeover " << K
-      << "); the runs without it missed " << alone << " outside platform stalls in the same window (incumbent alone:"
+      << "); the runs without it missed " << alone
+      << " outside platform stalls and kernel memory-thread runs in the same window (incumbent alone:"
       << base_w.at << "; replacement alone:" << repl_w.at << ")";
   EXPECT_LE(falling_behind(sw), std::max(falling_behind(base), falling_behind(repl)))
       << "components fell behind or consumers degraded during the swap:" << event_list(sw);
@@ -805,16 +836,19 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   EXPECT_LE(step_swap, step_run);
   const Tracking e = expect_tracking_no_worse(base, repl, sw, n_joints);
   std::printf("real time, %s: takeover at cycle %llu (%.2f s from the request); over cycles %llu-%llu (%llu states) "
-              "%llu without a fresh command, %llu of them in platform stalls (without the swap: %llu/%llu and "
-              "%llu/%llu)%s; sim missed %llu in the whole run (%llu incumbent alone, %llu replacement alone); "
+              "%llu without a fresh command, %llu of them in platform stalls and %llu while a kernel memory "
+              "thread ran (without the swap: %llu/%llu/%llu and %llu/%llu/%llu)%s; sim missed %llu in the whole "
+              "run (%llu incumbent alone, %llu replacement alone); "
               "step at K %.4g N m (run's own %.4g); tracking rms %.5f rad (incumbent alone %.5f, replacement "
               "alone %.5f); optimizer late %llu (incumbent alone %llu, replacement alone %llu); "
               "platform stalls: %s\n",
               what, static_cast<unsigned long long>(K), o.seconds, static_cast<unsigned long long>(from),
               static_cast<unsigned long long>(to), static_cast<unsigned long long>(seen),
               static_cast<unsigned long long>(stale.n), static_cast<unsigned long long>(stale.in_stall),
-              static_cast<unsigned long long>(base_w.n), static_cast<unsigned long long>(base_w.in_stall),
+              static_cast<unsigned long long>(stale.in_kernel), static_cast<unsigned long long>(base_w.n),
+              static_cast<unsigned long long>(base_w.in_stall), static_cast<unsigned long long>(base_w.in_kernel),
               static_cast<unsigned long long>(repl_w.n), static_cast<unsigned long long>(repl_w.in_stall),
+              static_cast<unsigned long long>(repl_w.in_kernel),
               stale.at.empty() ? "" : (", at" + stale.at).c_str(),
               static_cast<unsigned long long>(sw.sim.missed_cycles()),
               static_cast<unsigned long long>(base.sim.missed_cycles()),
@@ -822,6 +856,9 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               static_cast<unsigned long long>(sw.wbo.late_inputs()),
               static_cast<unsigned long long>(base.wbo.late_inputs()),
               static_cast<unsigned long long>(repl.wbo.late_inputs()), sw.stall_summary.c_str());
+  std::printf("real time, %s: without the swap, the same window's missed cycles: incumbent alone%s; replacement "
+              "alone%s\n",
+              what, base_w.at.empty() ? " none" : base_w.at.c_str(), repl_w.at.empty() ? " none" : repl_w.at.c_str());
   if (sw.pelvis_z0 > 0) {
     std::printf("real time, %s: pelvis at most %.1f mm below its start (incumbent alone %.1f, replacement alone %.1f)\n",
                 what, 1e3 * pelvis_sag(sw), 1e3 * pelvis_sag(base), 1e3 * pelvis_sag(repl));

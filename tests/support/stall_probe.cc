@@ -7,7 +7,11 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <dirent.h>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace skinwbc::test {
@@ -24,16 +28,59 @@ constexpr std::size_t kMaxStalls = 1 << 16;
 
 }  // namespace
 
-StallProbe::StallProbe(std::vector<int> cpus, std::chrono::microseconds period, std::chrono::microseconds threshold)
+std::vector<StallProbe::Watched> StallProbe::platform_threads() {
+  std::vector<Watched> out;
+  DIR* d = opendir("/proc");
+  if (d == nullptr) return out;
+  while (const dirent* e = readdir(d)) {
+    char* end = nullptr;
+    const long pid = std::strtol(e->d_name, &end, 10);
+    if (end == e->d_name || *end != '\0') continue;
+    std::ifstream f(std::string("/proc/") + e->d_name + "/stat");
+    std::string line;
+    if (!std::getline(f, line)) continue;
+    // "pid (comm) state ppid ...": comm may hold spaces and parentheses.
+    const auto open = line.find('('), close = line.rfind(')');
+    if (open == std::string::npos || close == std::string::npos || close < open) continue;
+    const std::string comm = line.substr(open + 1, close - open - 1);
+    std::istringstream rest(line.substr(close + 1));
+    std::string state;
+    long ppid = -1;
+    rest >> state >> ppid;
+    if (ppid != 2) continue;  // kthreadd's children are the kernel threads
+    for (const char* prefix : {"kdamond", "kswapd", "kcompactd"}) {
+      if (comm.rfind(prefix, 0) == 0) out.push_back({comm, static_cast<int>(pid)});
+    }
+  }
+  closedir(d);
+  return out;
+}
+
+StallProbe::StallProbe(std::vector<int> cpus, std::chrono::microseconds period, std::chrono::microseconds threshold,
+                       std::vector<Watched> watch)
     : period_ns_(period.count() * 1000), threshold_ns_(threshold.count() * 1000), per_cpu_(cpus.size()) {
   if (cpus.empty() || period.count() <= 0 || threshold.count() <= 0) {
     throw std::invalid_argument("StallProbe: needs at least one CPU, period > 0 and threshold > 0");
   }
+  for (Watched& w : watch) {
+    clockid_t clock{};
+    timespec t{};
+    if (clock_getcpuclockid(w.pid, &clock) != 0 || clock_gettime(clock, &t) != 0) continue;
+    watch_.push_back(std::move(w));
+    clocks_.push_back(clock);
+    last_cpu_.push_back(static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec);
+    open_run_.push_back(-1);
+  }
+  runs_.reserve(kMaxStalls);
+  last_wake_ns_ = now_ns();
   for (std::size_t i = 0; i < cpus.size(); ++i) {
     per_cpu_[i].cpu = cpus[i];
     per_cpu_[i].stalls.reserve(kMaxStalls);
   }
-  for (PerCpu& p : per_cpu_) p.thread = std::thread([this, &p] { run(p); });
+  for (PerCpu& p : per_cpu_) {
+    const bool first = &p == &per_cpu_.front();
+    p.thread = std::thread([this, &p, first] { run(p, first); });
+  }
   // Each thread says whether it got its CPU and priority.
   for (const PerCpu& p : per_cpu_) {
     while (p.started.load() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -47,7 +94,31 @@ StallProbe::StallProbe(std::vector<int> cpus, std::chrono::microseconds period, 
 
 StallProbe::~StallProbe() { stop(); }
 
-void StallProbe::run(PerCpu& p) {
+void StallProbe::read_watched(std::int64_t now) {
+  for (std::size_t i = 0; i < clocks_.size(); ++i) {
+    timespec t{};
+    if (clock_gettime(clocks_[i], &t) != 0) continue;  // the thread is gone
+    const std::int64_t cpu = static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+    const std::int64_t ran = cpu - last_cpu_[i];
+    last_cpu_[i] = cpu;
+    if (ran <= 0) {
+      open_run_[i] = -1;
+      continue;
+    }
+    // A run that goes on from the last wake-up extends the one recorded.
+    if (open_run_[i] >= 0) {
+      Run& r = runs_[static_cast<std::size_t>(open_run_[i])];
+      r.end_ns = now;
+      r.ran_ns += ran;
+    } else if (runs_.size() < kMaxStalls) {
+      open_run_[i] = static_cast<std::ptrdiff_t>(runs_.size());
+      runs_.push_back({i, last_wake_ns_, now, ran});
+    }
+  }
+  last_wake_ns_ = now;
+}
+
+void StallProbe::run(PerCpu& p, bool reads_watched) {
   cpu_set_t set;
   CPU_ZERO(&set);
   CPU_SET(p.cpu, &set);
@@ -75,6 +146,7 @@ void StallProbe::run(PerCpu& p) {
     ++p.wakeups;
     p.max_late_ns = std::max(p.max_late_ns, late);
     if (late > threshold_ns_ && p.stalls.size() < kMaxStalls) p.stalls.push_back({p.cpu, deadline, t});
+    if (reads_watched) read_watched(t);
     deadline += period_ns_;
     if (deadline <= t) deadline = t + period_ns_;  // the deadlines inside a stall are one stall
   }
@@ -103,6 +175,14 @@ const StallProbe::Stall* StallProbe::first_overlapping(const std::vector<Stall>&
   return nullptr;
 }
 
+const StallProbe::Run* StallProbe::first_run_overlapping(const std::vector<Run>& runs, std::int64_t from_ns,
+                                                         std::int64_t to_ns) {
+  for (const Run& r : runs) {
+    if (r.begin_ns <= to_ns && r.end_ns >= from_ns) return &r;
+  }
+  return nullptr;
+}
+
 std::string StallProbe::summary() const {
   std::string out;
   char buf[160];
@@ -115,6 +195,18 @@ std::string StallProbe::summary() const {
     std::snprintf(buf, sizeof buf, "%scpu%d: %zu stalls over %.2f ms, %.2f ms in all, longest %.2f ms",
                   out.empty() ? "" : "; ", p.cpu, p.stalls.size(), static_cast<double>(threshold_ns_) * 1e-6,
                   static_cast<double>(total) * 1e-6, static_cast<double>(longest) * 1e-6);
+    out += buf;
+  }
+  for (std::size_t i = 0; i < watch_.size(); ++i) {
+    std::size_t n = 0;
+    std::int64_t ran = 0;
+    for (const Run& r : runs_) {
+      if (r.thread != i) continue;
+      ++n;
+      ran += r.ran_ns;
+    }
+    std::snprintf(buf, sizeof buf, "; %s ran %zu times, %.2f ms in all", watch_[i].name.c_str(), n,
+                  static_cast<double>(ran) * 1e-6);
     out += buf;
   }
   return out;

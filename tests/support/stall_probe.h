@@ -9,12 +9,24 @@
 /// could run on that CPU. The idea of cyclictest, kept in memory so a
 /// real-time test can tell a missed cycle that fell in such a stall from
 /// one the software caused.
+///
+/// It also watches the kernel's memory-management threads (kdamond,
+/// kswapd, kcompactd: platform_threads()). On this VM their runs slow the
+/// other CPU without stalling it: the guest's page tables are shadowed by
+/// the hypervisor (PVM, `pvm.vtlb=1`), and DAMON's access sampling clears
+/// accessed bits in every process's page tables twice a second; while it
+/// does, the sim's 0.8 ms step took 2.5 ms on the other CPU and a probe
+/// wake-up of 10 µs took 300–500 µs, its deadline met (ftrace;
+/// docs/SWAP.md, "The kernel's memory monitor"). The first probe thread reads each watched thread's CPU
+/// clock at every wake-up and records the intervals in which it ran.
 
 #include <atomic>
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <thread>
+#include <time.h>
 #include <vector>
 
 namespace skinwbc::test {
@@ -39,11 +51,28 @@ class StallProbe {
   static constexpr std::chrono::microseconds kPeriod{1000};
   static constexpr std::chrono::microseconds kThreshold{300};
 
+  /// A thread of another process whose runs the probe records.
+  struct Watched {
+    std::string name;
+    int pid = 0;
+  };
+  /// An interval [begin_ns, end_ns] (CLOCK_MONOTONIC, between two wake-ups
+  /// of the first probe thread) in which `watched()[thread]` ran `ran_ns`.
+  struct Run {
+    std::size_t thread = 0;
+    std::int64_t begin_ns = 0, end_ns = 0, ran_ns = 0;
+  };
+  /// The kernel threads whose runs slow this machine's CPUs: every
+  /// kdamond*, kswapd* and kcompactd* (children of kthreadd) now running.
+  static std::vector<Watched> platform_threads();
+
   /// Starts one probe thread per CPU in `cpus`; throws std::runtime_error
   /// if a thread cannot be pinned or given SCHED_FIFO 99 (needs root or
   /// CAP_SYS_NICE, as the real-time graphs do).
+  /// `watch` (platform_threads() by default) are read by the first CPU's
+  /// thread; one that cannot be read (gone, or no permission) is dropped.
   StallProbe(std::vector<int> cpus, std::chrono::microseconds period = kPeriod,
-             std::chrono::microseconds threshold = kThreshold);
+             std::chrono::microseconds threshold = kThreshold, std::vector<Watched> watch = platform_threads());
   ~StallProbe();
   StallProbe(const StallProbe&) = delete;
   StallProbe& operator=(const StallProbe&) = delete;
@@ -62,10 +91,17 @@ class StallProbe {
                               std::int64_t period_ns) {
     return first_overlapping(stalls, prev_stamp_ns >= 0 ? prev_stamp_ns : stamp_ns - 2 * period_ns, stamp_ns);
   }
+  /// What the probe watched, and its runs by their start. After stop().
+  const std::vector<Watched>& watched() const { return watch_; }
+  const std::vector<Run>& runs() const { return runs_; }
+  /// The first of `runs` that overlaps [from_ns, to_ns], or nullptr.
+  static const Run* first_run_overlapping(const std::vector<Run>& runs, std::int64_t from_ns, std::int64_t to_ns);
+
   std::uint64_t wakeups() const { return wakeups_; }
   /// The latest wake-up past its deadline, on any CPU (ns).
   std::int64_t max_late_ns() const { return max_late_ns_; }
-  /// "N stalls over T ms on cpu0 ..., longest L ms" for a test's output.
+  /// "N stalls over T ms on cpu0 ..., longest L ms; kdamond.0 ran N
+  /// times, T ms in all" for a test's output.
   std::string summary() const;
 
  private:
@@ -78,9 +114,16 @@ class StallProbe {
     std::atomic<int> started{0};  // 1 running, 2 refused (error says why)
     std::thread thread;
   };
-  void run(PerCpu& p);
+  void run(PerCpu& p, bool reads_watched);
+  void read_watched(std::int64_t now);
 
   std::int64_t period_ns_, threshold_ns_;
+  std::vector<Watched> watch_;
+  std::vector<clockid_t> clocks_;         // one per watch_
+  std::vector<std::int64_t> last_cpu_;    // each one's CPU time at the last wake-up
+  std::vector<std::ptrdiff_t> open_run_;  // each one's run going on at the last wake-up, or -1
+  std::int64_t last_wake_ns_ = 0;
+  std::vector<Run> runs_;                 // reserved before the threads start
   std::atomic<bool> stop_{false};
   std::vector<PerCpu> per_cpu_;
   std::vector<Stall> all_;

@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 #include <pthread.h>
 #include <sched.h>
+#include <sys/wait.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <thread>
@@ -70,6 +72,76 @@ TEST(StallProbe, FindsTheStallInAStepFromTheStateBeforeOrTwoPeriodsBack) {
   EXPECT_EQ(StallProbe::in_step(stalls, -1, 3'900, 1'000), &stalls[0]);    // from 1 900: the stall's tail
   EXPECT_EQ(StallProbe::in_step(stalls, -1, 4'100, 1'000), nullptr);       // from 2 100
   EXPECT_EQ(StallProbe::in_step(stalls, 8'000, 9'100, 1'000), &stalls[1]);
+}
+
+// The probe records when a watched thread of another process ran: a child
+// that sleeps 30 ms, then spins for 20 ms of CPU time, is seen running in
+// intervals covering the spin, with about that CPU time; nothing is seen
+// long after.
+TEST(StallProbe, RecordsTheRunsOfAWatchedProcess) {
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    timespec nap{0, 30'000'000};
+    nanosleep(&nap, nullptr);
+    std::int64_t t[2];
+    t[0] = now_ns();
+    timespec cpu{};
+    do {  // 20 ms of CPU time, however busy the machine
+      clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu);
+    } while (cpu.tv_sec == 0 && cpu.tv_nsec < 20'000'000);
+    t[1] = now_ns();
+    const ssize_t n = write(fds[1], t, sizeof t);
+    _exit(n == static_cast<ssize_t>(sizeof t) ? 0 : 1);
+  }
+  close(fds[1]);
+  StallProbe probe({0}, 1000us, 300us, {{"child", static_cast<int>(child)}});
+  ASSERT_EQ(probe.watched().size(), 1u);
+  std::int64_t t[2] = {0, 0};
+  ASSERT_EQ(read(fds[0], t, sizeof t), static_cast<ssize_t>(sizeof t));
+  close(fds[0]);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  probe.stop();
+  ASSERT_EQ(WEXITSTATUS(status), 0);
+  std::int64_t ran = 0;
+  for (const StallProbe::Run& r : probe.runs()) {
+    EXPECT_EQ(r.thread, 0u);
+    EXPECT_LE(r.begin_ns, r.end_ns);
+    if (r.end_ns >= t[0] && r.begin_ns <= t[1]) ran += r.ran_ns;
+  }
+  const StallProbe::Run* r = StallProbe::first_run_overlapping(probe.runs(), t[0], t[1]);
+  ASSERT_NE(r, nullptr) << probe.summary();
+  EXPECT_GE(ran, 15'000'000) << probe.summary();
+  EXPECT_EQ(StallProbe::first_run_overlapping(probe.runs(), t[1] + 1'000'000'000LL, t[1] + 2'000'000'000LL), nullptr);
+  EXPECT_NE(probe.summary().find("child ran"), std::string::npos) << probe.summary();
+}
+
+// A thread that cannot be read (here: no such process) is dropped, not an
+// error; the probe still finds stalls.
+TEST(StallProbe, DropsAWatchedThreadThatIsGone) {
+  const pid_t gone = fork();
+  ASSERT_GE(gone, 0);
+  if (gone == 0) _exit(0);
+  int status = 0;
+  ASSERT_EQ(waitpid(gone, &status, 0), gone);
+  StallProbe probe({0}, 1000us, 300us, {{"gone", static_cast<int>(gone)}});
+  EXPECT_TRUE(probe.watched().empty());
+  probe.stop();
+  EXPECT_TRUE(probe.runs().empty());
+}
+
+// The platform's memory-management threads, if any run here, are kernel
+// threads by those names.
+TEST(StallProbe, PlatformThreadsAreTheKernelMemoryThreads) {
+  for (const StallProbe::Watched& w : StallProbe::platform_threads()) {
+    EXPECT_TRUE(w.name.rfind("kdamond", 0) == 0 || w.name.rfind("kswapd", 0) == 0 ||
+                w.name.rfind("kcompactd", 0) == 0)
+        << w.name;
+    EXPECT_GT(w.pid, 2);
+  }
 }
 
 }  // namespace
