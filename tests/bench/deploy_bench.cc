@@ -43,7 +43,10 @@ int g_domain = 150;
 
 double seconds_since(Steady::time_point t) { return std::chrono::duration<double>(Steady::now() - t).count(); }
 
-/// A copy of deploy/<name> with `edits` (component, param, value) in a temp dir.
+/// Where this run's edited graphs go; removed at exit.
+fs::path graphs_dir() { return fs::temp_directory_path() / ("skinwbc_deploy_bench_" + std::to_string(getpid())); }
+
+/// A copy of deploy/<name> with `edits` (component, param, value) in graphs_dir().
 std::string edited(const std::string& name, const std::vector<std::array<std::string, 3>>& edits,
                    const std::string& tag) {
   tinyxml2::XMLDocument doc;
@@ -56,7 +59,7 @@ std::string edited(const std::string& name, const std::vector<std::array<std::st
     launcher::set_param(c, param, value);
   }
   launcher::anchor_relative_paths(root, g_deploy);
-  const fs::path dir = fs::temp_directory_path() / ("skinwbc_deploy_bench_" + std::to_string(getpid()));
+  const fs::path dir = graphs_dir();
   fs::create_directories(dir);
   const std::string out = (dir / (tag + ".xml")).string();
   doc.SaveFile(out.c_str());
@@ -412,5 +415,7 @@ int main(int argc, char** argv) {
   // Every supervisor (and its participant) is gone by now: what the last
   // graph left in /dev/shm is no longer mapped by anyone, so it goes too.
   launcher::clean_stale_shm();
+  std::error_code ec;
+  fs::remove_all(graphs_dir(), ec);
   return rc;
 }
