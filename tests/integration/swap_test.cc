@@ -765,8 +765,8 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
 /// command_cycle is not the previous cycle is a cycle without a fresh
 /// command (a missed cycle). Over the swap, from its request (the
 /// replacement's start-up included) to `after` cycles past the takeover K:
-///  - the cycles around K (K-2 .. K+2) all have a fresh command, where the
-///    machine holds the graph's rate (`holds_rate`; not the humanoid's);
+///  - the cycles around K (K-2 .. K+2) all have a fresh command, but for
+///    one the machine took (below);
 ///  - the swap adds no missed cycles. A cycle missed in a step where the
 ///    platform stalled a CPU (no thread of ours could run for over 0.3 ms,
 ///    StallProbe), or where a kernel memory thread ran (kdamond: it slows
@@ -784,7 +784,7 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
 /// a swap.
 void expect_realtime_swap(const char* what, const RunRecord& base, const RunRecord& repl, const RunRecord& sw,
                           std::size_t n_joints, std::uint64_t requested_at, std::uint64_t last, std::uint64_t after,
-                          std::uint64_t steady_from, bool holds_rate = true) {
+                          std::uint64_t steady_from) {
   SCOPED_TRACE(what);
   ASSERT_EQ(sw.swaps.size(), 1u);
   const auto& o = sw.swaps.front();
@@ -795,10 +795,20 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   const auto seen = static_cast<std::uint64_t>(
       std::distance(sw.state.lower_bound(from), sw.state.upper_bound(to)));
   EXPECT_GT(seen, (to - from) * 9 / 10) << "states recorded over the swap";
-  for (std::uint64_t k = K - 2; holds_rate && k <= K + 2; ++k) {
+  for (std::uint64_t k = K - 2; k <= K + 2; ++k) {
     auto it = sw.state.find(k);
     ASSERT_NE(it, sw.state.end()) << "no state recorded at cycle " << k << ", around the takeover " << K;
-    EXPECT_TRUE(msg::fresh_command(it->second)) << "no fresh command at cycle " << k << ", around the takeover " << K;
+    if (msg::fresh_command(it->second)) continue;
+    const auto* stall = stall_in_step(sw, it);
+    const auto* kernel = kernel_run_in_step(sw, it);
+    if (stall != nullptr || kernel != nullptr) {
+      std::printf("real time, %s: cycle %llu, around the takeover %llu, missed in a step the machine took (%s)\n",
+                  what, static_cast<unsigned long long>(k), static_cast<unsigned long long>(K),
+                  stall != nullptr ? "a platform stall" : sw.kernel_threads.at(kernel->thread).c_str());
+      continue;
+    }
+    ADD_FAILURE() << "no fresh command at cycle " << k << ", around the takeover " << K
+                  << ", and no platform stall or kernel memory-thread run in its step";
   }
   const Stale stale = stale_between(sw, from, to);
   const Stale base_w = stale_between(base, from, to), repl_w = stale_between(repl, from, to);
