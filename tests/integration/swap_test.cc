@@ -875,37 +875,48 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   }
 }
 
-/// Runs the swap (`swap_run`) and checks it (`check`, expect_realtime_swap).
-/// A real-time run is at the platform's mercy: this VM has bad spells of
-/// its own, in which one 20 s humanoid run with no swap and no stall probe
-/// missed 241 cycles where eight others missed 14-81 (docs/PERFORMANCE.md,
-/// "The stall probe"), and one swap run missed 68 outside stalls against
-/// 2 and 5 without the swap (9 and 11 in all), its replacement taking 1.9 s
-/// to start where others took 1.3. So a swap run that fails its checks is
-/// printed with every failure and taken once more, and the second run is
-/// what counts.
+/// The three runs a real-time swap is judged on, on the same graph and
+/// seeds: the incumbent alone, the replacement alone, and the swap.
+struct RealtimeTake {
+  RunRecord base, repl, sw;
+};
+
+/// Runs a take (`base_run`, `repl_run`, `swap_run`) and checks it (`check`,
+/// expect_realtime_swap). A real-time run is at the platform's mercy: this
+/// VM has bad spells of its own, in which one 20 s humanoid run with no
+/// swap and no stall probe missed 241 cycles where eight others missed
+/// 14-81 (docs/PERFORMANCE.md, "The stall probe"), and one swap run missed
+/// 68 outside stalls against 2 and 5 without the swap (9 and 11 in all),
+/// its replacement taking 1.9 s to start where others took 1.3. So a take
+/// that fails its checks is printed with every failure and taken once more,
+/// all three runs of it, and the second take is what counts. (Until
+/// 2026-12-21 only the swap run was taken again: a spell that hit the
+/// incumbent-alone run, 383 of 1 497 cycles late against a bound of 375,
+/// failed the test whatever the second swap run did.)
 /// A swap that costs cycles every time still fails; one that costs them in
-/// one run of two would not. Lock-step, where timing plays no part, every
+/// one take of two would not. Lock-step, where timing plays no part, every
 /// check counts the first time.
-RunRecord realtime_swap_checked(const std::function<RunRecord()>& swap_run,
-                                const std::function<void(const RunRecord&)>& check) {
-  RunRecord sw = swap_run();
+RealtimeTake realtime_swap_checked(const std::function<RunRecord()>& base_run,
+                                   const std::function<RunRecord()>& repl_run,
+                                   const std::function<RunRecord()>& swap_run,
+                                   const std::function<void(const RealtimeTake&)>& check) {
+  RealtimeTake take{base_run(), repl_run(), swap_run()};
   ::testing::TestPartResultArray failures;
   {
     ::testing::ScopedFakeTestPartResultReporter intercept(
         ::testing::ScopedFakeTestPartResultReporter::INTERCEPT_ONLY_CURRENT_THREAD, &failures);
-    check(sw);
+    check(take);
   }
-  if (failures.size() == 0) return sw;
-  std::printf("real time: the swap run failed %d check(s); it is taken once more, and that run counts:\n",
+  if (failures.size() == 0) return take;
+  std::printf("real time: the take failed %d check(s); its three runs are taken once more, and that take counts:\n",
               failures.size());
   for (int i = 0; i < failures.size(); ++i) {
     const auto& f = failures.GetTestPartResult(i);
     std::printf("  %s:%d: %s\n", f.file_name() ? f.file_name() : "?", f.line_number(), f.message());
   }
-  sw = swap_run();
-  check(sw);
-  return sw;
+  take = RealtimeTake{base_run(), repl_run(), swap_run()};
+  check(take);
+  return take;
 }
 
 // The arms' real-time tick: 250 Hz. At 500 Hz this machine misses 0-6
@@ -932,12 +943,13 @@ TEST(LiveSwap, IdModelInRealTime) {
   req.set = {{"mass_scale", "1.0"}};
   const auto at = static_cast<std::uint64_t>(std::lround(2.0 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(6.0 / dt));
-  const std::string graph = write_graph(dir, "rt", rt);
-  const RunRecord base = run_graph(graph, kDomainRealtime, dir);
-  const RunRecord repl = run_graph(write_graph(dir, "rt_fixed", fixed), kDomainRealtime, dir);
-  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, dir, req, at); },
-                        [&](const RunRecord& sw) {
-                          expect_realtime_swap("ID model rigid body 1.2 -> 1.0", base, repl, sw, 4, at, last, 300, 100);
+  const std::string graph = write_graph(dir, "rt", rt), graph_fixed = write_graph(dir, "rt_fixed", fixed);
+  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, dir); },
+                        [&] { return run_graph(graph_fixed, kDomainRealtime, dir); },
+                        [&] { return run_graph(graph, kDomainRealtime, dir, req, at); },
+                        [&](const RealtimeTake& t) {
+                          expect_realtime_swap("ID model rigid body 1.2 -> 1.0", t.base, t.repl, t.sw, 4, at, last,
+                                               300, 100);
                         });
 }
 
@@ -972,13 +984,13 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
   launcher::SwapRequest req;
   req.target = "balance";
   req.set = {{"design", "lqr"}};
-  const std::string graph = write_graph(dir, "pole_rt", pole);
-  const RunRecord base = run_graph(graph, kDomainRealtime, dir);
-  const RunRecord repl = run_graph(write_graph(dir, "lqr_rt", lqr), kDomainRealtime, dir);
+  const std::string graph = write_graph(dir, "pole_rt", pole), graph_lqr = write_graph(dir, "lqr_rt", lqr);
   const auto at = static_cast<std::uint64_t>(std::lround(2.5 / dt));
-  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, dir, req, at); },
-                        [&](const RunRecord& sw) {
-                          expect_realtime_swap("balance pole placement -> LQR", base, repl, sw, 28, at,
+  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, dir); },
+                        [&] { return run_graph(graph_lqr, kDomainRealtime, dir); },
+                        [&] { return run_graph(graph, kDomainRealtime, dir, req, at); },
+                        [&](const RealtimeTake& t) {
+                          expect_realtime_swap("balance pole placement -> LQR", t.base, t.repl, t.sw, 28, at,
                                                static_cast<std::uint64_t>(std::lround(6.0 / dt)), 500,
                                                static_cast<std::uint64_t>(std::lround(2.2 / dt)));
                         });
@@ -994,12 +1006,12 @@ TEST_F(ArmSwap, GatingThresholdToSvmInRealTime) {
   const double dt = arm_rt_dt();
   const auto at = static_cast<std::uint64_t>(std::lround(1.5 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(5.0 / dt));
-  const RunRecord base = run_graph(graph, kDomainRealtime, *dir_);
-  const RunRecord repl =
-      run_graph(write_graph(*dir_, "gate_svm_rt", arm_realtime(with_svm_gating(arm()))), kDomainRealtime, *dir_);
-  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, *dir_, svm_gating_swap(), at); },
-                        [&](const RunRecord& sw) {
-                          expect_realtime_swap("gating threshold -> SVM", base, repl, sw, 4, at, last, 500, 100);
+  const std::string graph_svm = write_graph(*dir_, "gate_svm_rt", arm_realtime(with_svm_gating(arm())));
+  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, *dir_); },
+                        [&] { return run_graph(graph_svm, kDomainRealtime, *dir_); },
+                        [&] { return run_graph(graph, kDomainRealtime, *dir_, svm_gating_swap(), at); },
+                        [&](const RealtimeTake& t) {
+                          expect_realtime_swap("gating threshold -> SVM", t.base, t.repl, t.sw, 4, at, last, 500, 100);
                         });
 }
 
@@ -1015,18 +1027,18 @@ TEST_F(ArmSwap, ContactModelOldToRetrainedInRealTime) {
   const double dt = arm_rt_dt();
   const auto at = static_cast<std::uint64_t>(std::lround(2.6 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(5.0 / dt));
-  const RunRecord base = run_graph(graph, kDomainRealtime, *dir_);
-  const RunRecord repl =
-      run_graph(write_graph(*dir_, "cm_new_rt", arm_realtime(with_retrained_expert(arm()))), kDomainRealtime, *dir_);
-  // On the run that counts, the shadow compared the experts while active.
-  const RunRecord sw =
-      realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, *dir_, retrained_expert_swap(), at); },
-                            [&](const RunRecord& r) {
-                              expect_realtime_swap("contact model old -> retrained", base, repl, r, 4, at, last, 300,
-                                                   100);
+  const std::string graph_new = write_graph(*dir_, "cm_new_rt", arm_realtime(with_retrained_expert(arm())));
+  // On the take that counts, the shadow compared the experts while active.
+  const RealtimeTake take =
+      realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, *dir_); },
+                            [&] { return run_graph(graph_new, kDomainRealtime, *dir_); },
+                            [&] { return run_graph(graph, kDomainRealtime, *dir_, retrained_expert_swap(), at); },
+                            [&](const RealtimeTake& t) {
+                              expect_realtime_swap("contact model old -> retrained", t.base, t.repl, t.sw, 4, at, last,
+                                                   300, 100);
                             });
-  ASSERT_FALSE(sw.swaps.empty());
-  EXPECT_GT(sw.swaps.front().diff_max, 0.0) << "the two models were compared while the expert was active";
+  ASSERT_FALSE(take.sw.swaps.empty());
+  EXPECT_GT(take.sw.swaps.front().diff_max, 0.0) << "the two models were compared while the expert was active";
 }
 
 }  // namespace
