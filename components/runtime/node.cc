@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstddef>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -280,6 +281,24 @@ void Node::publish_status() {
 
 namespace {
 
+// The stack of every thread but the main one: the DDS threads, the
+// writers' and the signal thread. glibc gives each 8 MiB (RLIMIT_STACK),
+// and a real-time node locks all its memory (mlockall), which faults every
+// stack in whole: 9 threads made 72 of a balance node's 119 MiB resident,
+// all of it zeroed and mapped by a swap's replacement while it starts up
+// beside the running loop. The loops run on the main thread, whose stack
+// is not this.
+constexpr std::size_t kThreadStackBytes = 1 << 20;
+
+void set_default_thread_stack() {
+  pthread_attr_t attr;
+  if (pthread_attr_init(&attr) != 0) return;
+  if (pthread_attr_setstacksize(&attr, kThreadStackBytes) == 0 && pthread_setattr_default_np(&attr) != 0) {
+    std::fprintf(stderr, "skinwbc: warning: the default thread stack size was refused; threads keep 8 MiB\n");
+  }
+  pthread_attr_destroy(&attr);
+}
+
 // Signals are blocked in every thread (DDS threads inherit the mask) and
 // taken synchronously by one thread, which may then safely trigger the
 // guard condition that wakes the component's loop.
@@ -338,6 +357,7 @@ int run_component(int argc, char** argv, const std::string& kind,
     return app.exit(e) == 0 ? 0 : 2;
   }
 
+  set_default_thread_stack();  // before any thread of this process exists
   std::atomic<bool> stop{false};
   dds::GuardCondition guard;
   SignalThread signals(stop, guard);
