@@ -2,6 +2,7 @@
 
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 
+#include <sched.h>
 #include <signal.h>
 #include <time.h>
 
@@ -50,6 +51,32 @@ void to_message(const Event& e, std::uint32_t serial, skinwbc::msg::GraphEvent& 
   runtime::set_text(out.text(), e.text);
 }
 
+namespace {
+
+/// The CPUs of a component's `cpus` parameter ("1", "0,1"); empty for
+/// "any", none given, or anything the node itself will reject.
+std::vector<int> cpus_of(const runtime::ComponentSpec& spec) {
+  for (const auto& p : spec.params) {
+    if (p.name != "cpus") continue;
+    std::vector<int> out;
+    std::size_t start = 0;
+    while (start <= p.value.size()) {
+      const auto end = p.value.find(',', start);
+      const std::string tok = p.value.substr(start, end == std::string::npos ? std::string::npos : end - start);
+      char* endp = nullptr;
+      const long cpu = std::strtol(tok.c_str(), &endp, 10);
+      if (tok.empty() || *endp != '\0' || cpu < 0 || cpu >= CPU_SETSIZE) return {};
+      out.push_back(static_cast<int>(cpu));
+      if (end == std::string::npos) break;
+      start = end + 1;
+    }
+    return out;
+  }
+  return {};
+}
+
+}  // namespace
+
 GraphRunner::Member GraphRunner::make_member(const runtime::ComponentSpec& spec,
                                              const std::string& graph_abs) const {
   Member m;
@@ -60,6 +87,7 @@ GraphRunner::Member GraphRunner::make_member(const runtime::ComponentSpec& spec,
   m.spec.name = spec.name;
   m.spec.executable = spec.executable;
   m.spec.args = {"--graph", graph_abs, "--name", spec.name, "--domain", std::to_string(domain_)};
+  m.spec.cpus = cpus_of(spec);
   // Appended: a restarted instance writes after its predecessor's last words.
   if (!options_.log_dir.empty()) m.spec.output_file = options_.log_dir + "/" + spec.name + ".log";
   if (!options_.profile_path.empty()) {

@@ -3,6 +3,8 @@
 #include <dirent.h>
 #include <signal.h>
 #include <fcntl.h>
+#include <pthread.h>
+#include <sched.h>
 #include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -96,8 +98,22 @@ pid_t ProcessGroup::start(const ProcessSpec& spec) {
                                      O_WRONLY | O_CREAT | O_APPEND, 0644);
     posix_spawn_file_actions_adddup2(&files, STDOUT_FILENO, STDERR_FILENO);
   }
+  // The child inherits the spawning thread's CPUs: pinned from exec on, its
+  // start-up (loading, mapping, discovery) never runs beside a loop placed
+  // on other CPUs. The node pins itself too, but only once it runs.
+  cpu_set_t saved;
+  bool pinned = false;
+  if (!spec.cpus.empty() && pthread_getaffinity_np(pthread_self(), sizeof saved, &saved) == 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    for (int c : spec.cpus) {
+      if (c >= 0 && c < CPU_SETSIZE) CPU_SET(c, &set);
+    }
+    pinned = pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
+  }
   pid_t pid = 0;
   const int rc = posix_spawn(&pid, exe.c_str(), &files, &attr, argv.data(), environ);
+  if (pinned) pthread_setaffinity_np(pthread_self(), sizeof saved, &saved);
   posix_spawn_file_actions_destroy(&files);
   posix_spawnattr_destroy(&attr);
   if (rc != 0) {

@@ -19,6 +19,7 @@ struct ProcessSpec {
   std::string executable;          // absolute, relative with '/', or looked up
   std::vector<std::string> args;   // without argv[0]
   std::string output_file;         // if set, stdout and stderr are appended to it
+  std::vector<int> cpus;           // if set, the CPUs it may run on from its first instruction
 };
 
 struct ProcessExit {

@@ -2,6 +2,8 @@
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -18,8 +20,8 @@ namespace fs = std::filesystem;
 
 TEST(ProcessGroup, ReportsExitCodesAndStopsWhatRuns) {
   ProcessGroup g;
-  g.start({"quick", "/bin/sh", {"-c", "exit 3"}, ""});
-  g.start({"long", "/bin/sleep", {"30"}, ""});
+  g.start({"quick", "/bin/sh", {"-c", "exit 3"}, "", {}});
+  g.start({"long", "/bin/sleep", {"30"}, "", {}});
   std::vector<ProcessExit> exits;
   for (int i = 0; i < 2000 && exits.empty(); ++i) {
     exits = g.reap();
@@ -39,7 +41,7 @@ TEST(ProcessGroup, ReportsExitCodesAndStopsWhatRuns) {
 
 TEST(ProcessGroup, EscalatesToSigkill) {
   ProcessGroup g;
-  g.start({"stubborn", "/bin/sh", {"-c", "trap '' TERM; sleep 30"}, ""});
+  g.start({"stubborn", "/bin/sh", {"-c", "trap '' TERM; sleep 30"}, "", {}});
   std::this_thread::sleep_for(std::chrono::milliseconds(100));  // let the trap be installed
   const auto stopped = g.stop_all(std::chrono::milliseconds(200));
   ASSERT_EQ(stopped.size(), 1u);
@@ -49,7 +51,7 @@ TEST(ProcessGroup, EscalatesToSigkill) {
 TEST(ProcessGroup, MissingExecutableIsAClearError) {
   ProcessGroup g;
   try {
-    g.start({"ghost", "skinwbc_no_such_program", {}, ""});
+    g.start({"ghost", "skinwbc_no_such_program", {}, "", {}});
     FAIL() << "expected an error";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("skinwbc_no_such_program"), std::string::npos);
@@ -82,7 +84,7 @@ TEST(ProcessGroup, SendsOutputToTheFileAsked) {
   ASSERT_GE(fd, 0);
   close(fd);
   ProcessGroup g;
-  g.start({"talker", "/bin/sh", {"-c", "echo out; echo err >&2; exit 0"}, tmpl});
+  g.start({"talker", "/bin/sh", {"-c", "echo out; echo err >&2; exit 0"}, tmpl, {}});
   std::vector<ProcessExit> exits;
   for (int i = 0; i < 200 && exits.empty(); ++i) {
     exits = g.reap();
@@ -93,4 +95,34 @@ TEST(ProcessGroup, SendsOutputToTheFileAsked) {
   std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   EXPECT_EQ(all, "out\nerr\n");
   std::remove(tmpl);
+}
+
+// A process given CPUs runs on them from its first instruction (the shell
+// reads its own mask), and the spawning thread keeps its own.
+TEST(ProcessGroup, StartsAProcessOnTheCpusAsked) {
+  const int last = static_cast<int>(std::thread::hardware_concurrency()) - 1;
+  ASSERT_GE(last, 0);
+  cpu_set_t before;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof before, &before), 0);
+  char tmpl[] = "/tmp/skinwbc_pg_XXXXXX";
+  const int fd = mkstemp(tmpl);
+  ASSERT_GE(fd, 0);
+  close(fd);
+  ProcessGroup g;
+  ProcessSpec spec{"pinned", "/bin/sh", {"-c", "grep Cpus_allowed_list /proc/self/status"}, tmpl, {last}};
+  g.start(spec);
+  std::vector<ProcessExit> exits;
+  for (int i = 0; i < 200 && exits.empty(); ++i) {
+    exits = g.reap();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(exits.size(), 1u);
+  EXPECT_EQ(exits[0].exit_code, 0);
+  std::ifstream f(tmpl);
+  std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::remove(tmpl);
+  EXPECT_EQ(all, "Cpus_allowed_list:\t" + std::to_string(last) + "\n");
+  cpu_set_t after;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof after, &after), 0);
+  EXPECT_TRUE(CPU_EQUAL(&before, &after));
 }
