@@ -2,7 +2,6 @@
 
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 
-#include <sched.h>
 #include <signal.h>
 #include <time.h>
 
@@ -53,24 +52,11 @@ void to_message(const Event& e, std::uint32_t serial, skinwbc::msg::GraphEvent& 
 
 namespace {
 
-/// The CPUs of a component's `cpus` parameter ("1", "0,1"); empty for
-/// "any", none given, or anything the node itself will reject.
+/// The CPUs of a component's `cpus` parameter (runtime::parse_cpu_list);
+/// empty for "any", none given, or anything the node itself will reject.
 std::vector<int> cpus_of(const runtime::ComponentSpec& spec) {
   for (const auto& p : spec.params) {
-    if (p.name != "cpus") continue;
-    std::vector<int> out;
-    std::size_t start = 0;
-    while (start <= p.value.size()) {
-      const auto end = p.value.find(',', start);
-      const std::string tok = p.value.substr(start, end == std::string::npos ? std::string::npos : end - start);
-      char* endp = nullptr;
-      const long cpu = std::strtol(tok.c_str(), &endp, 10);
-      if (tok.empty() || *endp != '\0' || cpu < 0 || cpu >= CPU_SETSIZE) return {};
-      out.push_back(static_cast<int>(cpu));
-      if (end == std::string::npos) break;
-      start = end + 1;
-    }
-    return out;
+    if (p.name == "cpus") return runtime::parse_cpu_list(p.value).value_or(std::vector<int>{});
   }
   return {};
 }

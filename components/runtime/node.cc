@@ -111,21 +111,11 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   const std::string cpus = params_->get_string("cpus", "any");
   if (cpus != "any") {
     // Before the participant exists, so every DDS thread inherits it.
+    const auto list = parse_cpu_list(cpus);
+    if (!list) params_->reject("cpus", "CPU numbers like \"1\" or \"0,1\", or \"any\"");
     cpu_set_t set;
     CPU_ZERO(&set);
-    std::size_t start = 0;
-    while (start <= cpus.size()) {
-      const auto end = cpus.find(',', start);
-      const std::string tok = cpus.substr(start, end == std::string::npos ? std::string::npos : end - start);
-      char* endp = nullptr;
-      const long cpu = std::strtol(tok.c_str(), &endp, 10);
-      if (tok.empty() || *endp != '\0' || cpu < 0 || cpu >= CPU_SETSIZE) {
-        params_->reject("cpus", "CPU numbers like \"1\" or \"0,1\", or \"any\"");
-      }
-      CPU_SET(static_cast<int>(cpu), &set);
-      if (end == std::string::npos) break;
-      start = end + 1;
-    }
+    for (int cpu : *list) CPU_SET(cpu, &set);
     if (pthread_setaffinity_np(pthread_self(), sizeof(set), &set) != 0) {
       std::fprintf(stderr, "skinwbc '%s': warning: CPU affinity '%s' refused; running unpinned\n",
                    name_.c_str(), cpus.c_str());

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <sched.h>
 #include <set>
 #include <sstream>
 
@@ -521,6 +522,21 @@ void ParamSet::finish() const {
       throw ConfigError(where(e.file.empty() ? file_ : e.file, e.line) + "component '" +
                         spec_.name + "': unknown parameter '" + e.name + "' (known: " + list + ")");
     }
+  }
+}
+
+std::optional<std::vector<int>> parse_cpu_list(const std::string& text) {
+  std::vector<int> out;
+  std::size_t start = 0;
+  for (;;) {
+    const auto end = text.find(',', start);
+    const std::string tok = text.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    char* endp = nullptr;
+    const long cpu = std::strtol(tok.c_str(), &endp, 10);
+    if (tok.empty() || *endp != '\0' || cpu < 0 || cpu >= CPU_SETSIZE) return std::nullopt;
+    out.push_back(static_cast<int>(cpu));
+    if (end == std::string::npos) return out;
+    start = end + 1;
   }
 }
 

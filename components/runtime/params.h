@@ -31,6 +31,7 @@
 /// gain must never be silently replaced by a default).
 
 #include <cstddef>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -113,6 +114,11 @@ inline std::string executable_name(const std::string& exe) {
   const auto slash = exe.find_last_of('/');
   return slash == std::string::npos ? exe : exe.substr(slash + 1);
 }
+
+/// The CPUs of a `cpus` parameter: "1", "0,1" (each 0 to CPU_SETSIZE - 1);
+/// nullopt for anything else ("any" included). The node pins itself by it,
+/// and the launcher starts the node on it.
+std::optional<std::vector<int>> parse_cpu_list(const std::string& text);
 
 /// Parse a graph file. Throws ConfigError (file:line: what) on any problem.
 GraphSpec load_graph(const std::string& path);

@@ -288,10 +288,8 @@ int bench_realtime(double duration, int probe_us) {
     const std::int64_t prev = ticks[i - 1].cycle + 1 == ticks[i].cycle ? ticks[i - 1].stamp_ns : -1;
     if (probe && test::StallProbe::in_step(probe->stalls(), prev, ticks[i].stamp_ns, 1'000'000) != nullptr) {
       ++in_stall;
-    } else if (probe && test::StallProbe::first_run_overlapping(
-                            probe->runs(), (prev >= 0 ? prev : ticks[i].stamp_ns - 2'000'000) - 1'000'000,
-                            ticks[i].stamp_ns) != nullptr) {
-      ++in_kernel;  // from the tick of the state before: as swap_test counts it
+    } else if (probe && test::StallProbe::run_in_step(probe->runs(), prev, ticks[i].stamp_ns, 1'000'000) != nullptr) {
+      ++in_kernel;
     }
   }
   std::printf("  states without a fresh command (no new command at the tick, or a late one): %llu of %llu, %llu of "

@@ -705,9 +705,8 @@ double published_late_us(const RunRecord& r, std::map<std::uint64_t, msg::JointS
 const test::StallProbe::Run* kernel_run_in_step(const RunRecord& r,
                                                 std::map<std::uint64_t, msg::JointState>::const_iterator it) {
   const bool prev = it != r.state.begin() && std::prev(it)->first + 1 == it->first;
-  const auto period = static_cast<std::int64_t>(period_of(it->second) * 1e9);
-  const std::int64_t from = (prev ? std::prev(it)->second.stamp_ns() : it->second.stamp_ns() - 2 * period) - period;
-  return test::StallProbe::first_run_overlapping(r.kernel_runs, from, it->second.stamp_ns());
+  return test::StallProbe::run_in_step(r.kernel_runs, prev ? std::prev(it)->second.stamp_ns() : -1,
+                                       it->second.stamp_ns(), static_cast<std::int64_t>(period_of(it->second) * 1e9));
 }
 
 /// The states of `r` in [from, to] without a fresh command: `n` in all,
@@ -973,8 +972,7 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
   test::TempDir dir;
   const char* env = std::getenv("SKINWBC_TEST_HUMANOID_RT_DT");
   const double dt = env ? std::atof(env) : 0.004;
-  char dts[32];
-  std::snprintf(dts, sizeof dts, "%.6g", dt);
+  const std::string dts = test::param_text(dt);
   constexpr test::RealtimePlace kHumanoidRealtime[] = {
       {"wbo", 58, true}, {"humanoid_id", 56, true}, {"balance", 54, false}, {"trajectory", 50, false}};
   GraphEdit pole = realtime(edit(deploy("humanoid_stand.xml"), {{"balance", "dt", dts}, {"trajectory", "dt", dts}}),

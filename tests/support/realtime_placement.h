@@ -43,19 +43,21 @@ inline constexpr RealtimePlace kIdModelRealtime[] = {
 /// A parameter edit: component, parameter, value.
 using ParamEdit = std::array<std::string, 3>;
 
+/// A number as a graph parameter's text ("%.6g": 0.004, 60).
+inline std::string param_text(double v) {
+  char s[32];
+  std::snprintf(s, sizeof s, "%.6g", v);
+  return s;
+}
+
 /// The edits that run a graph on the wall clock: its sim in real-time mode
 /// with tick `dt` for `duration_s`, placed as above, and each of `others`
 /// (RealtimePlace entries: every component but the sim) at its priority.
 template <typename Places>
 std::vector<ParamEdit> realtime_edits(double dt, double duration_s, const Places& others) {
-  auto g = [](double v) {
-    char s[32];
-    std::snprintf(s, sizeof s, "%.6g", v);
-    return std::string(s);
-  };
   std::vector<ParamEdit> e = {{"sim", "mode", "realtime"},
-                              {"sim", "duration", g(duration_s)},
-                              {"sim", "dt", g(dt)},
+                              {"sim", "duration", param_text(duration_s)},
+                              {"sim", "dt", param_text(dt)},
                               {"sim", "rt_priority", std::to_string(kRealtimeSimPriority)},
                               {"sim", "cpus", std::to_string(kRealtimeSimCpu)}};
   for (const RealtimePlace& p : others) {

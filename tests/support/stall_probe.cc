@@ -167,22 +167,6 @@ void StallProbe::stop() {
   std::sort(all_.begin(), all_.end(), [](const Stall& a, const Stall& b) { return a.begin_ns < b.begin_ns; });
 }
 
-const StallProbe::Stall* StallProbe::first_overlapping(const std::vector<Stall>& stalls, std::int64_t from_ns,
-                                                        std::int64_t to_ns) {
-  for (const Stall& s : stalls) {
-    if (s.begin_ns <= to_ns && s.end_ns >= from_ns) return &s;
-  }
-  return nullptr;
-}
-
-const StallProbe::Run* StallProbe::first_run_overlapping(const std::vector<Run>& runs, std::int64_t from_ns,
-                                                         std::int64_t to_ns) {
-  for (const Run& r : runs) {
-    if (r.begin_ns <= to_ns && r.end_ns >= from_ns) return &r;
-  }
-  return nullptr;
-}
-
 std::string StallProbe::summary() const {
   std::string out;
   char buf[160];

@@ -81,8 +81,16 @@ class StallProbe {
   void stop();
   /// Every stall seen on any CPU, by their start. After stop().
   const std::vector<Stall>& stalls() const { return all_; }
-  /// The first of `stalls` that overlaps [from_ns, to_ns], or nullptr.
-  static const Stall* first_overlapping(const std::vector<Stall>& stalls, std::int64_t from_ns, std::int64_t to_ns);
+  /// The first of `intervals` (stalls, or runs) that overlaps [from_ns,
+  /// to_ns], or nullptr.
+  template <typename Interval>
+  static const Interval* first_overlapping(const std::vector<Interval>& intervals, std::int64_t from_ns,
+                                           std::int64_t to_ns) {
+    for (const Interval& i : intervals) {
+      if (i.begin_ns <= to_ns && i.end_ns >= from_ns) return &i;
+    }
+    return nullptr;
+  }
   /// The first stall that overlaps the step which ended when a state
   /// stamped `stamp_ns` was published: from the state before it
   /// (`prev_stamp_ns`; < 0 if that one was not recorded, and then from two
@@ -91,11 +99,17 @@ class StallProbe {
                               std::int64_t period_ns) {
     return first_overlapping(stalls, prev_stamp_ns >= 0 ? prev_stamp_ns : stamp_ns - 2 * period_ns, stamp_ns);
   }
+  /// The first watched thread's run in the time the command before that
+  /// state was made in: as in_step, but from one period earlier, the tick
+  /// of the state before (a run there slows its step, then the chain).
+  static const Run* run_in_step(const std::vector<Run>& runs, std::int64_t prev_stamp_ns, std::int64_t stamp_ns,
+                                std::int64_t period_ns) {
+    return first_overlapping(runs, (prev_stamp_ns >= 0 ? prev_stamp_ns : stamp_ns - 2 * period_ns) - period_ns,
+                             stamp_ns);
+  }
   /// What the probe watched, and its runs by their start. After stop().
   const std::vector<Watched>& watched() const { return watch_; }
   const std::vector<Run>& runs() const { return runs_; }
-  /// The first of `runs` that overlaps [from_ns, to_ns], or nullptr.
-  static const Run* first_run_overlapping(const std::vector<Run>& runs, std::int64_t from_ns, std::int64_t to_ns);
 
   std::uint64_t wakeups() const { return wakeups_; }
   /// The latest wake-up past its deadline, on any CPU (ns).

@@ -234,3 +234,14 @@ TEST(GraphSchema, EachFaultNamesFileLineAndExpectedVsGot) {
 }
 
 }  // namespace
+
+// The `cpus` list, as the node pins itself by it and the launcher starts
+// the node on it: numbers, comma-separated; anything else is refused.
+TEST(ParseCpuList, TakesNumbersCommaSeparatedAndRefusesTheRest) {
+  using skinwbc::runtime::parse_cpu_list;
+  EXPECT_EQ(parse_cpu_list("1"), (std::vector<int>{1}));
+  EXPECT_EQ(parse_cpu_list("0,1"), (std::vector<int>{0, 1}));
+  for (const char* bad : {"any", "", "1,", ",1", "-1", "1.5", "x", "0,,1", "100000"}) {
+    EXPECT_FALSE(parse_cpu_list(bad).has_value()) << "'" << bad << "'";
+  }
+}

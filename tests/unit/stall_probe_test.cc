@@ -112,10 +112,10 @@ TEST(StallProbe, RecordsTheRunsOfAWatchedProcess) {
     EXPECT_LE(r.begin_ns, r.end_ns);
     if (r.end_ns >= t[0] && r.begin_ns <= t[1]) ran += r.ran_ns;
   }
-  const StallProbe::Run* r = StallProbe::first_run_overlapping(probe.runs(), t[0], t[1]);
+  const StallProbe::Run* r = StallProbe::first_overlapping(probe.runs(), t[0], t[1]);
   ASSERT_NE(r, nullptr) << probe.summary();
   EXPECT_GE(ran, 15'000'000) << probe.summary();
-  EXPECT_EQ(StallProbe::first_run_overlapping(probe.runs(), t[1] + 1'000'000'000LL, t[1] + 2'000'000'000LL), nullptr);
+  EXPECT_EQ(StallProbe::first_overlapping(probe.runs(), t[1] + 1'000'000'000LL, t[1] + 2'000'000'000LL), nullptr);
   EXPECT_NE(probe.summary().find("child ran"), std::string::npos) << probe.summary();
 }
 
@@ -133,15 +133,29 @@ TEST(StallProbe, DropsAWatchedThreadThatIsGone) {
   EXPECT_TRUE(probe.runs().empty());
 }
 
-// The platform's memory-management threads, if any run here, are kernel
-// threads by those names.
+// A watched thread's run counts from one period before the state before:
+// the tick whose step it slows.
+TEST(StallProbe, FindsAWatchedRunFromTheTickOfTheStateBefore) {
+  const std::vector<StallProbe::Run> runs = {{0, 1'000, 1'500, 400}};
+  EXPECT_EQ(StallProbe::run_in_step(runs, 2'400, 3'000, 1'000), &runs[0]);  // from 1 400
+  EXPECT_EQ(StallProbe::run_in_step(runs, 2'600, 3'000, 1'000), nullptr);   // from 1 600
+  EXPECT_EQ(StallProbe::run_in_step(runs, -1, 4'400, 1'000), &runs[0]);     // from 4 400 - 3 000
+  EXPECT_EQ(StallProbe::run_in_step(runs, -1, 4'600, 1'000), nullptr);
+}
+
+// The platform's memory-management threads are kernel threads by those
+// names; every kernel has a kswapd.
 TEST(StallProbe, PlatformThreadsAreTheKernelMemoryThreads) {
-  for (const StallProbe::Watched& w : StallProbe::platform_threads()) {
+  const auto threads = StallProbe::platform_threads();
+  bool kswapd = false;
+  for (const StallProbe::Watched& w : threads) {
+    kswapd = kswapd || w.name.rfind("kswapd", 0) == 0;
     EXPECT_TRUE(w.name.rfind("kdamond", 0) == 0 || w.name.rfind("kswapd", 0) == 0 ||
                 w.name.rfind("kcompactd", 0) == 0)
         << w.name;
     EXPECT_GT(w.pid, 2);
   }
+  EXPECT_TRUE(kswapd) << threads.size() << " memory threads found, no kswapd";
 }
 
 }  // namespace
