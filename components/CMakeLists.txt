@@ -9,6 +9,7 @@ endfunction()
 # -- runtime ------------------------------------------------------------------
 add_library(skinwbc_runtime STATIC
   runtime/dds.cc
+  runtime/memory_lock.cc
   runtime/node.cc
   runtime/params.cc
   runtime/stats.cc)

@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "components/runtime/clock.h"
+#include "components/runtime/memory_lock.h"
 
 namespace skinwbc::runtime {
 
@@ -123,9 +124,10 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   }
   rt_priority_ = rt_priority;
   if (rt_priority > 0) {
-    // Real-time scheduling itself waits for activation (set_state); memory is
-    // locked now, before the participant maps its segments.
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    // Real-time scheduling and the memory's population wait for activation
+    // (set_state); from now on every page is locked as it is first touched
+    // (components/runtime/memory_lock.h).
+    if (!lock_pages_on_fault()) {
       std::fprintf(stderr, "skinwbc '%s': warning: mlockall refused (%s)\n", name_.c_str(),
                    std::strerror(errno));
     }
@@ -134,6 +136,8 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   participant_ = std::make_unique<Participant>(
       name_, domain, options.profile_path.empty() ? default_profile_path() : options.profile_path);
   participant_->set_wiring(wiring_for(graph_, spec_, options.instance));
+  // Its own segment and ports, mapped by now; the loop's to populate.
+  if (rt_priority_ > 0) own_shm_ = shared_memory_files(own_mappings());
   status_writer_ =
       std::make_unique<AsyncWriter<msg::ComponentStatus, 4>>(*participant_, "status", qos::kStatus);
   const auto n = std::min(name_.size(), status_.name().size() - 1);
@@ -216,6 +220,12 @@ void Node::set_state(LifecycleState s) {
     // SCHED_FIFO"). SCHED_RR lets the siblings run after the spinner's time
     // slice; against the other nodes' threads it is the same as FIFO.
     realtime_ = true;
+    const Populated p = populate_for_loop(own_mappings(), own_shm_);
+    if (p.failed > 0) {
+      std::fprintf(stderr, "skinwbc '%s': warning: %zu of %zu mappings could not be locked (first %s: %s); the loop "
+                   "may take page faults\n", name_.c_str(), p.failed, p.failed + p.mappings, p.first_failed.c_str(),
+                   std::strerror(p.first_errno));
+    }
     if (!schedule_all_threads(SCHED_RR, rt_priority_)) {
       std::fprintf(stderr, "skinwbc '%s': warning: SCHED_RR %d refused (%s); running with normal scheduling\n",
                    name_.c_str(), rt_priority_, std::strerror(errno));

@@ -33,6 +33,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -176,6 +177,7 @@ class Node {
   LifecycleState state_ = LifecycleState::kConfiguring;
   int rt_priority_ = 0;
   bool realtime_ = false;  // SCHED_RR: from activation until it shuts down
+  std::set<std::string> own_shm_;  // its participant's shared-memory files (memory_lock.h)
   unsigned flags_ = 0;
   std::uint64_t cycle_ = 0;
   double sim_time_ = 0.0;
