@@ -758,6 +758,23 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
   return st;
 }
 
+/// How long after each state of [from, to] the command for it was written
+/// (the chain's latency: state out → command out), µs: median, 99th
+/// percentile and largest, as "p50/p99/max".
+std::string chain_latency(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
+  std::vector<double> us;
+  for (auto it = r.state.lower_bound(from); it != r.state.end() && it->first <= to; ++it) {
+    const auto c = r.cmd.find(it->first);
+    if (c != r.cmd.end()) us.push_back(static_cast<double>(c->second.stamp_ns() - it->second.stamp_ns()) * 1e-3);
+  }
+  if (us.empty()) return "none";
+  std::sort(us.begin(), us.end());
+  const auto at = [&](double q) { return us[static_cast<std::size_t>(q * static_cast<double>(us.size() - 1))]; };
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.0f/%.0f/%.0f", at(0.5), at(0.99), us.back());
+  return buf;
+}
+
 /// A swap in real time, against runs of the incumbent alone (`base`) and of
 /// the replacement alone (`repl`). Every state the sim published carries
 /// the cycle of the command applied over the step before it; one whose
@@ -865,6 +882,11 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
               static_cast<unsigned long long>(sw.wbo.late_inputs()),
               static_cast<unsigned long long>(base.wbo.late_inputs()),
               static_cast<unsigned long long>(repl.wbo.late_inputs()), sw.stall_summary.c_str());
+  std::printf("real time, %s: chain latency (state to command, us, p50/p99/max) from the request to K: %s "
+              "(incumbent alone %s, replacement alone %s); from K to the window's end: %s (%s, %s)\n",
+              what, chain_latency(sw, from, K).c_str(), chain_latency(base, from, K).c_str(),
+              chain_latency(repl, from, K).c_str(), chain_latency(sw, K, to).c_str(), chain_latency(base, K, to).c_str(),
+              chain_latency(repl, K, to).c_str());
   std::printf("real time, %s: without the swap, the same window's missed cycles: incumbent alone%s; replacement "
               "alone%s\n",
               what, base_w.at.empty() ? " none" : base_w.at.c_str(), repl_w.at.empty() ? " none" : repl_w.at.c_str());
