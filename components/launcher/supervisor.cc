@@ -14,10 +14,13 @@
 #include <filesystem>
 #include <sstream>
 #include <thread>
+#include <time.h>
 
 #include "components/launcher/graph_check.h"
 #include "components/launcher/graph_edit.h"
 #include "components/runtime/swap.h"
+#include "components/runtime/clock.h"
+#include "components/runtime/cycle_buffer.h"
 #include "components/runtime/msg_text.h"
 #include "components/runtime/types.h"
 
@@ -179,6 +182,12 @@ bool Supervisor::step(std::chrono::milliseconds wait) {
   progress_.emplace_back(now, loop_cycle());
   while (progress_.size() > 2 && now - progress_.front().first > std::chrono::seconds(2)) {
     progress_.pop_front();
+  }
+  for (const auto& c : runner_->graph().components) {
+    const msg::ComponentStatus* s = is_sim(c) ? runner_->status(c.name) : nullptr;
+    if (s != nullptr && (s->flags() & runtime::status_flags::kRealTime) != 0 && s->cycle() > 0) {
+      tick_phase_.add(s->stamp_ns(), s->cycle(), runtime::period_of_state(s->cycle(), s->sim_time()));
+    }
   }
   handle_commands();
   if (swap_) advance_swap();
@@ -343,10 +352,12 @@ void Supervisor::begin_swap(const SwapRequest& req, std::uint32_t reply_to) {
     st.phase_since = st.begun;
     runner_->add_component(st.graph_file, replacement);
     swap_ = st;
+    const double waited_ms = wait_for_quiet_instant();
     runner_->start_component(replacement);
     runner_->emit(EventKind::kSwapShadow, replacement, runner_->pid(replacement), 0,
                   "shadowing '" + req.target + "' (slot " + spec.slot + ", strength " +
-                      std::to_string(strongest + 10) + ") from " + st.graph_file);
+                      std::to_string(strongest + 10) + ") from " + st.graph_file +
+                      (waited_ms >= 0.0 ? "; started " + fmt(waited_ms) + " ms later, after the loop's chain" : ""));
   } catch (const std::exception& e) {
     runner_->emit(EventKind::kSwapAborted, req.target, 0, 0, e.what());
     SwapOutcome out;
@@ -355,6 +366,27 @@ void Supervisor::begin_swap(const SwapRequest& req, std::uint32_t reply_to) {
     swap_.reset();
   }
   reply_to_ = saved;
+}
+
+double Supervisor::wait_for_quiet_instant() {
+  // A process's exec holds its CPU for up to 1.7 ms (tick_phase.h): room
+  // for that, after the sim's command latency p99, before the next state.
+  constexpr std::int64_t kExecNs = 1'700'000, kLeadNs = 200'000;
+  const msg::ComponentStatus* sim = nullptr;
+  for (const auto& c : runner_->graph().components) {
+    if (is_sim(c) && runner_->pid(c.name) > 0) sim = runner_->status(c.name);  // on this host: same clock
+  }
+  if (sim == nullptr || (sim->flags() & runtime::status_flags::kRealTime) == 0) return -1.0;
+  const auto after_ns = static_cast<std::int64_t>(sim->latency_us_p99() * 1e3);
+  const std::int64_t now = runtime::monotonic_ns();
+  const auto at = tick_phase_.next_quiet(now, after_ns, kExecNs, kLeadNs);
+  if (!at) return -1.0;
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(*at / 1'000'000'000);
+  ts.tv_nsec = static_cast<long>(*at % 1'000'000'000);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+  return static_cast<double>(*at - now) * 1e-6;
 }
 
 void Supervisor::finish_swap(bool done, const std::string& why) {

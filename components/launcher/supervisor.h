@@ -45,6 +45,7 @@
 #include <string>
 #include <vector>
 
+#include "components/launcher/tick_phase.h"
 #include "components/launcher/events.h"
 #include "components/launcher/graph_runner.h"
 
@@ -154,6 +155,13 @@ class Supervisor {
   int swap_count_ = 0;
   std::optional<SwapState> swap_;
   std::vector<SwapOutcome> outcomes_;
+  // The real-time sim's tick phase, from its statuses: a replacement is
+  // started just after the chain has answered a state (tick_phase.h).
+  TickPhase tick_phase_;
+  /// Until the loop's next quiet instant (TickPhase) if the sim runs on the
+  /// wall clock on this host; how long it waited, ms, or a negative
+  /// number if it did not (lock-step, no room in the period, no phase yet).
+  double wait_for_quiet_instant();
   // The loop's progress as the sim reports it, for the takeover margin.
   std::deque<std::pair<std::chrono::steady_clock::time_point, std::uint64_t>> progress_;
   msg::GraphCommand command_{};
