@@ -4,14 +4,14 @@
 /// replacement there (docs/SWAP.md, "What a newcomer costs the running
 /// nodes").
 ///
-/// On this PREEMPT_NONE kernel a new process's exec holds its CPU without
-/// a break: 0.3–1.7 ms (ftrace: the stall probe's FIFO-99 thread woke and
-/// waited that long, with the newly exec'd component on the CPU, at every
-/// component start traced; 1.66 ms once, for a swap's replacement). No
-/// real-time thread runs on that CPU meanwhile. Started at a random moment
-/// that lands in the middle of a cycle's chain as often as not. Started
-/// just after the chain has answered, it lands in the idle rest of the
-/// period, when the period leaves room for it.
+/// On this PREEMPT_NONE kernel a new process's exec can hold its CPU
+/// without a break: in three traced humanoid swap tests (16 component
+/// starts each) the stall probe's FIFO-99 thread waited 0.3–0.8 ms, with
+/// the just-exec'd component on the CPU, at 2, 6 and 5 of them, and
+/// 1.66 ms once for a swap's replacement. No real-time thread runs on that
+/// CPU meanwhile. Started at a random moment, that lands in a cycle's
+/// chain as often as not; started just after the chain has answered, in
+/// the idle rest of the period, when the period leaves room for it.
 ///
 /// The phase comes from the sim's status: it is published right after a
 /// state, so stamp − cycle · period is the tick grid plus that cycle's
