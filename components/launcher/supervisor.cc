@@ -183,11 +183,8 @@ bool Supervisor::step(std::chrono::milliseconds wait) {
   while (progress_.size() > 2 && now - progress_.front().first > std::chrono::seconds(2)) {
     progress_.pop_front();
   }
-  for (const auto& c : runner_->graph().components) {
-    const msg::ComponentStatus* s = is_sim(c) ? runner_->status(c.name) : nullptr;
-    if (s != nullptr && (s->flags() & runtime::status_flags::kRealTime) != 0 && s->cycle() > 0) {
-      tick_phase_.add(s->stamp_ns(), s->cycle(), runtime::period_of_state(s->cycle(), s->sim_time()));
-    }
+  if (const msg::ComponentStatus* s = local_realtime_sim(); s != nullptr && s->cycle() > 0) {
+    tick_phase_.add(s->stamp_ns(), s->cycle(), runtime::period_of_state(s->cycle(), s->sim_time()));
   }
   handle_commands();
   if (swap_) advance_swap();
@@ -352,12 +349,12 @@ void Supervisor::begin_swap(const SwapRequest& req, std::uint32_t reply_to) {
     st.phase_since = st.begun;
     runner_->add_component(st.graph_file, replacement);
     swap_ = st;
-    const double waited_ms = wait_for_quiet_instant();
+    const std::optional<double> waited_ms = wait_for_quiet_instant();
     runner_->start_component(replacement);
     runner_->emit(EventKind::kSwapShadow, replacement, runner_->pid(replacement), 0,
                   "shadowing '" + req.target + "' (slot " + spec.slot + ", strength " +
                       std::to_string(strongest + 10) + ") from " + st.graph_file +
-                      (waited_ms >= 0.0 ? "; started " + fmt(waited_ms) + " ms later, after the loop's chain" : ""));
+                      (waited_ms ? "; started " + fmt(*waited_ms) + " ms later, after the loop's chain" : ""));
   } catch (const std::exception& e) {
     runner_->emit(EventKind::kSwapAborted, req.target, 0, 0, e.what());
     SwapOutcome out;
@@ -368,19 +365,25 @@ void Supervisor::begin_swap(const SwapRequest& req, std::uint32_t reply_to) {
   reply_to_ = saved;
 }
 
-double Supervisor::wait_for_quiet_instant() {
+const msg::ComponentStatus* Supervisor::local_realtime_sim() const {
+  for (const auto& c : runner_->graph().components) {
+    if (!is_sim(c) || runner_->pid(c.name) <= 0) continue;  // on this host: its stamps are on our clock
+    const msg::ComponentStatus* s = runner_->status(c.name);
+    if (s != nullptr && (s->flags() & runtime::status_flags::kRealTime) != 0) return s;
+  }
+  return nullptr;
+}
+
+std::optional<double> Supervisor::wait_for_quiet_instant() {
   // A process's exec holds its CPU for up to 1.7 ms (tick_phase.h): room
   // for that, after the sim's command latency p99, before the next state.
   constexpr std::int64_t kExecNs = 1'700'000, kLeadNs = 200'000;
-  const msg::ComponentStatus* sim = nullptr;
-  for (const auto& c : runner_->graph().components) {
-    if (is_sim(c) && runner_->pid(c.name) > 0) sim = runner_->status(c.name);  // on this host: same clock
-  }
-  if (sim == nullptr || (sim->flags() & runtime::status_flags::kRealTime) == 0) return -1.0;
+  const msg::ComponentStatus* sim = local_realtime_sim();
+  if (sim == nullptr) return std::nullopt;
   const auto after_ns = static_cast<std::int64_t>(sim->latency_us_p99() * 1e3);
   const std::int64_t now = runtime::monotonic_ns();
   const auto at = tick_phase_.next_quiet(now, after_ns, kExecNs, kLeadNs);
-  if (!at) return -1.0;
+  if (!at) return std::nullopt;
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(*at / 1'000'000'000);
   ts.tv_nsec = static_cast<long>(*at % 1'000'000'000);

@@ -158,10 +158,13 @@ class Supervisor {
   // The real-time sim's tick phase, from its statuses: a replacement is
   // started just after the chain has answered a state (tick_phase.h).
   TickPhase tick_phase_;
+  /// The status of the graph's sim if it runs on this host on the wall
+  /// clock, else nullptr.
+  const msg::ComponentStatus* local_realtime_sim() const;
   /// Until the loop's next quiet instant (TickPhase) if the sim runs on the
-  /// wall clock on this host; how long it waited, ms, or a negative
-  /// number if it did not (lock-step, no room in the period, no phase yet).
-  double wait_for_quiet_instant();
+  /// wall clock on this host; how long it waited, ms, or nullopt if it did
+  /// not (lock-step, no room in the period, no phase yet).
+  std::optional<double> wait_for_quiet_instant();
   // The loop's progress as the sim reports it, for the takeover margin.
   std::deque<std::pair<std::chrono::steady_clock::time_point, std::uint64_t>> progress_;
   msg::GraphCommand command_{};

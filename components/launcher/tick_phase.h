@@ -7,8 +7,8 @@
 /// On this PREEMPT_NONE kernel a new process's exec can hold its CPU
 /// without a break: in three traced humanoid swap tests (16 component
 /// starts each) the stall probe's FIFO-99 thread waited 0.3–0.8 ms, with
-/// the just-exec'd component on the CPU, at 2, 6 and 5 of them, and
-/// 1.66 ms once for a swap's replacement. No real-time thread runs on that
+/// the new component on the CPU within 5 ms of its exec, at 2, 6 and 4 of
+/// the starts, and 1.66 ms once for a swap's replacement. No real-time thread runs on that
 /// CPU meanwhile. Started at a random moment, that lands in a cycle's
 /// chain as often as not; started just after the chain has answered, in
 /// the idle rest of the period, when the period leaves room for it.
@@ -54,15 +54,13 @@ class TickPhase {
                                          std::int64_t lead_ns) const {
     if (samples_.size() < kMinSamples || period_ns_ <= 0) return std::nullopt;
     if (after_ns < 0 || after_ns + need_ns >= period_ns_) return std::nullopt;
-    // The least stamp − cycle · period, as a phase in [0, period).
-    std::int64_t least = 0;
-    bool first = true;
+    // The least stamp − cycle · period, relative to the oldest sample's
+    // (whose own is 0).
     const std::uint64_t c0 = samples_.front().cycle;
     const std::int64_t t0 = samples_.front().stamp_ns;
+    std::int64_t least = 0;
     for (const Sample& s : samples_) {
-      const std::int64_t off = s.stamp_ns - t0 - static_cast<std::int64_t>(s.cycle - c0) * period_ns_;
-      least = first ? off : std::min(least, off);
-      first = false;
+      least = std::min(least, s.stamp_ns - t0 - static_cast<std::int64_t>(s.cycle - c0) * period_ns_);
     }
     const std::int64_t base = t0 + least + after_ns;  // a quiet instant
     const std::int64_t from = now_ns + lead_ns;

@@ -42,6 +42,7 @@
 #include "components/launcher/supervisor.h"
 #include "components/runtime/cycle_buffer.h"
 #include "components/runtime/inbox.h"
+#include "components/runtime/stats.h"
 #include "components/runtime/swap.h"
 #include "components/runtime/types.h"
 #include "tests/integration/harness.h"
@@ -767,16 +768,14 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
 /// (the chain's latency: state out → command out), µs: median, 99th
 /// percentile and largest, as "p50/p99/max".
 std::string chain_latency(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
-  std::vector<double> us;
+  runtime::DurationHistogram h;
   for (auto it = r.state.lower_bound(from); it != r.state.end() && it->first <= to; ++it) {
     const auto c = r.cmd.find(it->first);
-    if (c != r.cmd.end()) us.push_back(static_cast<double>(c->second.stamp_ns() - it->second.stamp_ns()) * 1e-3);
+    if (c != r.cmd.end()) h.record_ns(c->second.stamp_ns() - it->second.stamp_ns());
   }
-  if (us.empty()) return "none";
-  std::sort(us.begin(), us.end());
-  const auto at = [&](double q) { return us[static_cast<std::size_t>(q * static_cast<double>(us.size() - 1))]; };
+  if (h.count() == 0) return "none";
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.0f/%.0f/%.0f", at(0.5), at(0.99), us.back());
+  std::snprintf(buf, sizeof buf, "%.0f/%.0f/%.0f", h.percentile_us(0.5), h.percentile_us(0.99), h.max_us());
   return buf;
 }
 
