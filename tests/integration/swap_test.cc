@@ -715,12 +715,25 @@ const test::StallProbe::Run* kernel_run_in_step(const RunRecord& r,
                                        it->second.stamp_ns(), static_cast<std::int64_t>(period_of(it->second) * 1e9));
 }
 
+/// The platform stall on the sim's CPU that delayed the state before `it`
+/// (StallProbe::delaying): the command for that state, which `it` should
+/// have applied, then had that much less than its period. nullptr if none,
+/// or if the state before `it` was not recorded.
+const test::StallProbe::Stall* stall_delaying_state_before(
+    const RunRecord& r, std::map<std::uint64_t, msg::JointState>::const_iterator it) {
+  if (it == r.state.begin() || std::prev(it)->first + 1 != it->first) return nullptr;
+  const auto p = std::prev(it);
+  return test::StallProbe::delaying(r.stalls, test::kRealtimeSimCpu, p->second.stamp_ns(),
+                                    static_cast<std::int64_t>(published_late_us(r, p) * 1e3),
+                                    static_cast<std::int64_t>(period_of(it->second) * 1e9));
+}
+
 /// The states of `r` in [from, to] without a fresh command: `n` in all,
-/// `in_stall` of them in a step the platform stalled (StallProbe),
-/// `in_kernel` of the others in one in which a kernel memory thread ran;
-/// `at` lists the first few, each with its stall, its kernel thread's run,
-/// or how long after the state before it the command for that state was
-/// written.
+/// `in_stall` of them in a step the platform stalled (StallProbe) or after
+/// a state a stall delayed (stall_delaying_state_before), `in_kernel` of
+/// the others in one in which a kernel memory thread ran; `at` lists the
+/// first few, each with its stall, its kernel thread's run, or how long
+/// after the state before it the command for that state was written.
 struct Stale {
   std::uint64_t n = 0, in_stall = 0, in_kernel = 0;
   std::string at;
@@ -733,8 +746,9 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
     if (msg::fresh_command(it->second)) continue;
     ++st.n;
     const auto* stall = stall_in_step(r, it);
-    const auto* kernel = stall == nullptr ? kernel_run_in_step(r, it) : nullptr;
-    if (stall != nullptr) ++st.in_stall;
+    const auto* delayed = stall == nullptr ? stall_delaying_state_before(r, it) : nullptr;
+    const auto* kernel = stall == nullptr && delayed == nullptr ? kernel_run_in_step(r, it) : nullptr;
+    if (stall != nullptr || delayed != nullptr) ++st.in_stall;
     if (kernel != nullptr) ++st.in_kernel;
     if (st.at.size() > 600) continue;
     char buf[160];
@@ -742,6 +756,11 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
       std::snprintf(buf, sizeof buf, " %llu (platform stall %.2f ms on cpu%d)",
                     static_cast<unsigned long long>(it->first),
                     static_cast<double>(stall->end_ns - stall->begin_ns) * 1e-6, stall->cpu);
+    } else if (delayed != nullptr) {
+      std::snprintf(buf, sizeof buf, " %llu (state %llu out %.0f us late after a platform stall %.2f ms on cpu%d)",
+                    static_cast<unsigned long long>(it->first), static_cast<unsigned long long>(it->first - 1),
+                    published_late_us(r, std::prev(it)),
+                    static_cast<double>(delayed->end_ns - delayed->begin_ns) * 1e-6, delayed->cpu);
     } else if (kernel != nullptr) {
       std::snprintf(buf, sizeof buf, " %llu (%s ran %.2f ms, %.1f to %.1f ms before the state)",
                     static_cast<unsigned long long>(it->first), r.kernel_threads.at(kernel->thread).c_str(),
@@ -789,9 +808,11 @@ std::string chain_latency(const RunRecord& r, std::uint64_t from, std::uint64_t 
 ///    one the machine took (below);
 ///  - the swap adds no missed cycles. A cycle missed in a step where the
 ///    platform stalled a CPU (no thread of ours could run for over 0.3 ms,
-///    StallProbe), or where a kernel memory thread ran (kdamond: it slows
-///    the other CPU 2-3x on this VM, docs/SWAP.md), is the machine's, and
-///    is not counted. The others are held
+///    StallProbe), or right after a state such a stall on the sim's CPU
+///    delayed (its command then had that much less than its period), or
+///    where a kernel memory thread ran (kdamond: it slows the other CPU
+///    2-3x on this VM, docs/SWAP.md), is the machine's, and is not
+///    counted. The others are held
 ///    to the same window of the runs without the swap plus its spread (a
 ///    Poisson bound, 4 standard deviations, +2): this 2-core VM also misses
 ///    the odd cycle with no swap and no stall (docs/SWAP.md);
@@ -820,11 +841,14 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
     ASSERT_NE(it, sw.state.end()) << "no state recorded at cycle " << k << ", around the takeover " << K;
     if (msg::fresh_command(it->second)) continue;
     const auto* stall = stall_in_step(sw, it);
+    const auto* delayed = stall_delaying_state_before(sw, it);
     const auto* kernel = kernel_run_in_step(sw, it);
-    if (stall != nullptr || kernel != nullptr) {
+    if (stall != nullptr || delayed != nullptr || kernel != nullptr) {
       std::printf("real time, %s: cycle %llu, around the takeover %llu, missed in a step the machine took (%s)\n",
                   what, static_cast<unsigned long long>(k), static_cast<unsigned long long>(K),
-                  stall != nullptr ? "a platform stall" : sw.kernel_threads.at(kernel->thread).c_str());
+                  stall != nullptr     ? "a platform stall"
+                  : delayed != nullptr ? "a platform stall delayed the state before"
+                                       : sw.kernel_threads.at(kernel->thread).c_str());
       continue;
     }
     ADD_FAILURE() << "no fresh command at cycle " << k << ", around the takeover " << K

@@ -20,6 +20,7 @@
 /// docs/SWAP.md, "The kernel's memory monitor"). The first probe thread reads each watched thread's CPU
 /// clock at every wake-up and records the intervals in which it ran.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstddef>
@@ -98,6 +99,22 @@ class StallProbe {
   static const Stall* in_step(const std::vector<Stall>& stalls, std::int64_t prev_stamp_ns, std::int64_t stamp_ns,
                               std::int64_t period_ns) {
     return first_overlapping(stalls, prev_stamp_ns >= 0 ? prev_stamp_ns : stamp_ns - 2 * period_ns, stamp_ns);
+  }
+  /// The first stall on `cpu` (the sim's) that delayed a state stamped
+  /// `stamp_ns` which came out `late_ns` after it would have (its tick plus
+  /// the quickest step nearby): one overlapping [stamp_ns - late_ns,
+  /// stamp_ns], that span at most a period. A state less than kThreshold
+  /// late was not delayed by a stall: nullptr then, and if none overlaps.
+  /// The command for such a state had that much less than its period, so
+  /// a miss at the next state is the platform's too (docs/SWAP.md).
+  static const Stall* delaying(const std::vector<Stall>& stalls, int cpu, std::int64_t stamp_ns,
+                               std::int64_t late_ns, std::int64_t period_ns) {
+    if (late_ns < std::chrono::nanoseconds(kThreshold).count()) return nullptr;
+    const std::int64_t from = stamp_ns - std::min(late_ns, period_ns);
+    for (const Stall& s : stalls) {
+      if (s.cpu == cpu && s.begin_ns <= stamp_ns && s.end_ns >= from) return &s;
+    }
+    return nullptr;
   }
   /// The first watched thread's run in the time the command before that
   /// state was made in: as in_step, but from one period earlier, the tick

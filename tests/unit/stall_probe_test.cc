@@ -74,6 +74,26 @@ TEST(StallProbe, FindsTheStallInAStepFromTheStateBeforeOrTwoPeriodsBack) {
   EXPECT_EQ(StallProbe::in_step(stalls, 8'000, 9'100, 1'000), &stalls[1]);
 }
 
+// A state out late was delayed by a stall on the sim's CPU that overlaps
+// the time it was late (at most a period back); a stall on the other CPU,
+// one over before that time, or a state less than the threshold late, was
+// not the cause.
+TEST(StallProbe, FindsTheStallThatDelayedAState) {
+  const std::vector<StallProbe::Stall> stalls = {{1, 10'000'000, 12'000'000}, {0, 20'000'000, 21'500'000}};
+  // Out at 22.0 ms, 1.2 ms late: from 20.8 ms, inside the sim CPU's stall.
+  EXPECT_EQ(StallProbe::delaying(stalls, 0, 22'000'000, 1'200'000, 4'000'000), &stalls[1]);
+  // 0.4 ms late: from 21.6 ms, after that stall ended.
+  EXPECT_EQ(StallProbe::delaying(stalls, 0, 22'000'000, 400'000, 4'000'000), nullptr);
+  // Late by less than the threshold: no stall delayed it, whatever overlaps.
+  EXPECT_EQ(StallProbe::delaying(stalls, 0, 21'400'000, 200'000, 4'000'000), nullptr);
+  // The stall on CPU 1 covers the time, but the sim runs on CPU 0.
+  EXPECT_EQ(StallProbe::delaying(stalls, 0, 12'500'000, 1'000'000, 4'000'000), nullptr);
+  EXPECT_EQ(StallProbe::delaying(stalls, 1, 12'500'000, 1'000'000, 4'000'000), &stalls[0]);
+  // 9 ms late (a skipped tick moved the grid): looked for a period back only.
+  EXPECT_EQ(StallProbe::delaying(stalls, 0, 26'000'000, 9'000'000, 4'000'000), nullptr);
+  EXPECT_EQ(StallProbe::delaying(stalls, 0, 25'000'000, 9'000'000, 4'000'000), &stalls[1]);
+}
+
 // The probe records when a watched thread of another process ran: a child
 // that sleeps 30 ms, then spins for 20 ms of CPU time, is seen running in
 // intervals covering the spin, with about that CPU time; nothing is seen
