@@ -49,6 +49,25 @@ struct Target {
 
 bool pid_alive(pid_t pid) { return pid > 0 && (kill(pid, 0) == 0 || errno == EPERM); }
 
+/// Whether `pid` (not our child) is gone within `timeout`: no such
+/// process, or a zombie its parent has yet to reap.
+bool wait_exit(pid_t pid, std::chrono::milliseconds timeout) {
+  const auto gone = [pid] {
+    if (!pid_alive(pid)) return true;
+    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+    std::string line;
+    if (!std::getline(stat, line)) return true;
+    const auto paren = line.rfind(')');
+    return paren != std::string::npos && paren + 2 < line.size() && line[paren + 2] == 'Z';
+  };
+  const auto until = Steady::now() + timeout;
+  while (!gone()) {
+    if (Steady::now() >= until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+
 /// The supervisor recorded in `run_dir`, if it is alive: pid and graph file.
 std::optional<std::pair<pid_t, std::string>> live_supervisor(const std::string& run_dir) {
   std::ifstream in(run_dir + "/supervisor.pid");
@@ -219,8 +238,8 @@ class PidFile {
   std::string path_;
 };
 
-/// Run the supervisor in this process until down. Returns the exit code.
-int supervise(const UpOptions& o, bool print_tables) {
+/// The supervisor's life in this process, until down. Returns the exit code.
+int supervise_graph(const UpOptions& o, bool print_tables) {
   catch_signals();
   launcher::SupervisorOptions so;
   so.graph_path = o.graph;
@@ -252,6 +271,16 @@ int supervise(const UpOptions& o, bool print_tables) {
     std::fprintf(stderr, "skinwbc: %s\n", e.describe().c_str());
   }
   return sup.runner().fatal_exits().empty() ? 0 : 1;
+}
+
+/// Run the supervisor in this process until down. Returns the exit code.
+int supervise(const UpOptions& o, bool print_tables) {
+  const int rc = supervise_graph(o, print_tables);
+  // The supervisor's participant is gone now: the shared-memory files no
+  // live process holds go too (the runner's own clean-up ran while this
+  // process, and perhaps a `skinwbc down` client, still mapped them).
+  launcher::clean_stale_shm();
+  return rc;
 }
 
 int run_up(const UpOptions& o) {
@@ -360,7 +389,11 @@ int run_request(const Target& t, CommandVerb verb, const std::string& name, cons
   const char* cmd = verb == CommandVerb::kDown ? "down" : verb == CommandVerb::kStop ? "stop"
                     : verb == CommandVerb::kStart ? "start" : "swap";
   const int domain = resolve_domain(t, cmd);
-  Client client(domain);
+  // Down: the supervisor leaves once the graph is; this client then
+  // removes the shared-memory files both held at the end (below).
+  const auto supervisor = verb == CommandVerb::kDown ? live_supervisor(launcher::run_dir_for(domain)) : std::nullopt;
+  std::optional<Client> client_holder(std::in_place, domain);
+  Client& client = *client_holder;
   client.supervisor_present(std::chrono::seconds(3));
   client.gather(std::chrono::milliseconds(100));  // the history, so it is not taken for replies
   const std::uint32_t serial = client.send(verb, name, argument);
@@ -400,6 +433,15 @@ int run_request(const Target& t, CommandVerb verb, const std::string& name, cons
   if (k == EventKind::kCommandRefused || k == EventKind::kSwapAborted) {
     std::fprintf(stderr, "skinwbc %s: %s\n", cmd, text_of(got->text()).c_str());
     return 1;
+  }
+  if (verb == CommandVerb::kDown) {
+    client_holder.reset();
+    if (supervisor && !wait_exit(supervisor->first, std::chrono::seconds(10))) {
+      std::fprintf(stderr, "skinwbc down: the graph is down, but its supervisor (pid %d) is still running\n",
+                   static_cast<int>(supervisor->first));
+      return 1;
+    }
+    launcher::clean_stale_shm();
   }
   return 0;
 }

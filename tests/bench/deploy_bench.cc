@@ -1,7 +1,7 @@
 /// skinwbc_deploy_bench: what deploying, swapping and supervising cost, on
 /// the real graphs (docs/PERFORMANCE.md, "Deploy, swap, failover").
 ///
-///   skinwbc_deploy_bench up        time from `up` to all-active, per shipped graph
+///   skinwbc_deploy_bench up [--model M]  time from `up` to all-active, per shipped graph
 ///   skinwbc_deploy_bench swap      live-swap takeover time (humanoid balance, lock-step)
 ///   skinwbc_deploy_bench failover  kill -9 of each humanoid component: to noticed, to restarted-active
 ///   skinwbc_deploy_bench realtime  60 s at 1 kHz in real time with a swap in the middle: missed cycles
@@ -82,9 +82,15 @@ void wait_sim_cycle(launcher::Supervisor& sup, std::uint64_t cycle) {
   }
 }
 
-int bench_up(int reps) {
-  const std::vector<std::string> graphs = {"arm_pd.xml",        "arm_pd_id.xml",       "arm_pd_bottle.xml",
-                                           "arm_pd_realtime.xml", "humanoid_stand.xml", "humanoid_teapot.xml"};
+/// `model`: a GP contact model for arm_calandra.xml's expert0; empty, and
+/// that graph is left out.
+int bench_up(int reps, const std::string& model) {
+  std::vector<std::string> graphs = {"arm_pd.xml",        "arm_pd_id.xml",       "arm_pd_bottle.xml",
+                                     "arm_pd_realtime.xml", "humanoid_stand.xml", "humanoid_teapot.xml"};
+  if (!model.empty()) {
+    if (!fs::is_regular_file(model)) throw std::runtime_error("--model " + model + ": no such file");
+    graphs.push_back("arm_calandra.xml");
+  }
   std::printf("time from `up` (parse, check, spawn in start order) to every component active, %d runs each:\n", reps);
   std::printf("  %-22s %11s %8s %8s %8s\n", "graph", "components", "min s", "median s", "max s");
   for (const auto& g : graphs) {
@@ -93,7 +99,8 @@ int bench_up(int reps) {
     for (int r = 0; r < reps; ++r) {
       const auto t0 = Steady::now();
       launcher::SupervisorOptions so;
-      so.graph_path = edited(g, {}, "up");
+      so.graph_path = g == "arm_calandra.xml" ? edited(g, {{"expert0", "model", fs::absolute(model).string()}}, "up")
+                                              : edited(g, {}, "up");
       so.domain = g_domain;
       launcher::Supervisor sup(so);
       sup.up();
@@ -106,7 +113,10 @@ int bench_up(int reps) {
     std::printf("  %-22s %11zu %8.2f %8.2f %8.2f\n", g.c_str(), n, s.min, s.median, s.max);
     std::fflush(stdout);
   }
-  std::printf("  (arm_calandra.xml needs a trained contact model: `skinwbc_experiment calandra` makes one)\n");
+  if (model.empty()) {
+    std::printf("  (arm_calandra.xml needs a trained contact model: --model, e.g. "
+                "calandra_results/models/cm_bottle.model from `skinwbc_experiment calandra`)\n");
+  }
   return 0;
 }
 
@@ -376,6 +386,8 @@ int main(int argc, char** argv) {
   double duration = 60.0;
   auto* up = app.add_subcommand("up", "time from `up` to all-active per shipped graph");
   up->add_option("--reps", reps, "runs per graph");
+  std::string up_model;
+  up->add_option("--model", up_model, "GP contact model for arm_calandra.xml's expert0; without it that graph is left out");
   auto* sw = app.add_subcommand("swap", "live-swap takeover time");
   sw->add_option("--reps", reps, "swaps in a row");
   auto* fo = app.add_subcommand("failover", "kill -9 to noticed and to active again, per humanoid component");
@@ -401,7 +413,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   int rc = 0;
   try {
-    if (*up) rc = bench_up(reps);
+    if (*up) rc = bench_up(reps, up_model);
     if (*sw) rc = bench_swap(reps);
     if (*fo) rc = bench_failover();
     if (*rt) rc = bench_realtime(duration, probe_us);

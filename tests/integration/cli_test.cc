@@ -7,7 +7,9 @@
 // fresh domain with `--speed 0` while a second `record` records it, and the
 // two recordings must be the same sample for sample, byte for byte. Each
 // subcommand's --help exits 0, and bad arguments exit non-zero with a
-// message that says what is wrong.
+// message that says what is wrong. The deploy verbs (`up`, `status`,
+// `swap`, `stop`, `start`, `down`) run end to end on the ID-model arm graph,
+// and `down` must leave no process and no shared-memory file behind.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -15,8 +17,10 @@
 #include <signal.h>
 
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -38,6 +42,7 @@ constexpr int kDomain = 120;        // the graph
 constexpr int kReplayDomain = 121;  // the replay and its recorder
 constexpr int kEmptyDomain = 122;   // nothing runs there
 constexpr int kExclusiveDomain = 123;  // a replay with EXCLUSIVE ownership
+constexpr int kDeployDomain = 124;     // up, status, swap, stop, start, down
 constexpr int kDurationS = 3;       // sim time
 constexpr long kHzCount = 2000;     // of the 3001 joint_state samples
 
@@ -275,6 +280,142 @@ TEST(Cli, ObserveRecordAndReplayTheArmGraph) {
       << echo_x;
   EXPECT_EQ(echoed_cycles(echo_x), (std::vector<std::uint64_t>{0, 1, 2})) << echo_x;
   launcher::clean_stale_shm();
+}
+
+// One status table row, as `skinwbc status` prints it: state, swap role
+// and cycle of `component`; state "" if it has no row.
+struct Row {
+  std::string state, role;
+  std::uint64_t cycle = 0;
+};
+Row row_of(const std::string& table, const std::string& component) {
+  std::istringstream in(table);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream f(line);
+    std::string name, pid;
+    Row r;
+    if (!(f >> name) || name != component) continue;
+    if (!(f >> pid >> r.state)) return {};
+    if (pid == "-") return r;  // ended: the state column says how
+    f >> r.role >> r.cycle;
+    return r;
+  }
+  return {};
+}
+
+// The Fast DDS files in /dev/shm now.
+std::set<std::string> fastdds_shm_files() {
+  std::set<std::string> out;
+  for (const auto& e : std::filesystem::directory_iterator("/dev/shm")) {
+    const std::string n = e.path().filename().string();
+    if (n.find("fastrtps_") != std::string::npos || n.find("fast_datasharing") != std::string::npos) out.insert(n);
+  }
+  return out;
+}
+
+// Whether `pid` runs: it exists and is not a zombie (the supervisor is
+// detached, and its new parent may reap it late).
+bool running(pid_t pid) {
+  if (kill(pid, 0) != 0) return false;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat;
+  std::getline(in, stat);
+  const auto paren = stat.rfind(')');
+  return paren == std::string::npos || paren + 2 >= stat.size() || stat[paren + 2] != 'Z';
+}
+
+// Live processes whose command line names this DDS domain.
+std::vector<std::string> processes_on_domain(int domain) {
+  std::vector<std::string> out;
+  const std::string needle = std::string("--domain") + '\0' + std::to_string(domain) + '\0';
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string pid = e.path().filename().string();
+    if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream in(e.path() / "cmdline");
+    std::string cmd((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (cmd.find(needle) != std::string::npos) out.push_back(pid + " " + cmd.substr(0, cmd.find('\0')));
+  }
+  return out;
+}
+
+// The deploy verbs end to end, as a user types them (docs/CLI.md, "Deploy"):
+// `up` brings the ID-model arm graph up in the background and prints every
+// component active; `status` shows the loop advancing; `swap` replaces the
+// ID model live (the replacement live, the incumbent gone); `stop` and
+// `start` take the trajectory out and back; `down` stops everything. After
+// `down` no process of the domain is left, the supervisor is gone, and no
+// shared-memory file the graph made is left in /dev/shm.
+TEST(Cli, UpStatusSwapStopStartDown) {
+  test::TempDir dir;
+  setenv("SKINWBC_RUN_DIR", (dir.path() + "/run").c_str(), 1);
+  struct Unset {
+    ~Unset() { unsetenv("SKINWBC_RUN_DIR"); }
+  } unset;
+  std::string xml = read_text(std::string(SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS) + "/arm_pd_id.xml");
+  for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+           {"domain=\"20\"", "domain=\"" + std::to_string(kDeployDomain) + "\""},
+           {"<param name=\"duration\" value=\"10\"/>", "<param name=\"duration\" value=\"3600\"/>"}}) {
+    const auto at = xml.find(from);
+    ASSERT_NE(at, std::string::npos) << "deploy/arm_pd_id.xml no longer has " << from;
+    xml.replace(at, from.size(), to);
+  }
+  const std::string graph = dir.write("arm_pd_id.xml", xml);
+  const std::string domain = " --domain " + std::to_string(kDeployDomain);
+  const std::set<std::string> shm_before = fastdds_shm_files();
+  ASSERT_TRUE(processes_on_domain(kDeployDomain).empty()) << "something already runs on the test's domain";
+  const std::vector<std::string> all = {"sim", "trajectory", "wbo", "id_model"};
+  std::string out;
+  // Whatever fails below, the graph goes down.
+  struct Down {
+    std::string cmd;
+    bool done = false;
+    ~Down() {
+      std::string o;
+      if (!done) test::run_capture(cmd, o);
+    }
+  } down{skinwbc_bin() + " down" + domain};
+
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " up " + graph, out), 0) << out;
+  EXPECT_NE(out.find("graph 'arm_pd_id' up"), std::string::npos) << out;
+  for (const auto& c : all) EXPECT_EQ(row_of(out, c).state, "active") << c << " after up:\n" << out;
+  std::string pid_line;
+  std::ifstream(dir.path() + "/run/domain-" + std::to_string(kDeployDomain) + "/supervisor.pid") >> pid_line;
+  const pid_t supervisor = static_cast<pid_t>(std::atol(pid_line.c_str()));
+  ASSERT_GT(supervisor, 0) << "no supervisor.pid in the run folder";
+
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " status" + domain, out), 0) << out;
+  const std::uint64_t cycle0 = row_of(out, "sim").cycle;
+  for (const auto& c : all) EXPECT_EQ(row_of(out, c).state, "active") << c << ":\n" << out;
+
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " swap id_model --set mass_scale=1.0" + domain, out), 0) << out;
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " status" + domain, out), 0) << out;
+  EXPECT_EQ(row_of(out, "id_model~1").state, "active") << out;
+  EXPECT_EQ(row_of(out, "id_model~1").role, "live") << out;
+  EXPECT_NE(row_of(out, "id_model").state, "active") << "the incumbent still runs after the swap:\n" << out;
+
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " stop trajectory" + domain, out), 0) << out;
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " status" + domain, out), 0) << out;
+  EXPECT_NE(row_of(out, "trajectory").state, "active") << out;
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " start trajectory" + domain, out), 0) << out;
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " status" + domain, out), 0) << out;
+  EXPECT_EQ(row_of(out, "trajectory").state, "active") << out;
+  const std::uint64_t cycle1 = row_of(out, "sim").cycle;
+  EXPECT_GT(cycle1, cycle0) << "the loop did not advance through the swap, stop and start:\n" << out;
+  EXPECT_EQ(row_of(out, "sim").state, "active") << out;
+
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " down" + domain, out), 0) << out;
+  down.done = true;
+  EXPECT_FALSE(running(supervisor)) << "the supervisor (pid " << supervisor << ") outlived `down`";
+  const auto left = processes_on_domain(kDeployDomain);
+  EXPECT_TRUE(left.empty()) << "left running after `down`: " << left.front();
+  std::string new_files;
+  for (const auto& f : fastdds_shm_files()) {
+    if (shm_before.count(f) == 0) new_files += " " + f;
+  }
+  EXPECT_TRUE(new_files.empty()) << "left in /dev/shm after `down`:" << new_files;
+  std::printf("up, status, swap, stop, start, down: the sim ran cycles %llu..%llu in between\n",
+              static_cast<unsigned long long>(cycle0), static_cast<unsigned long long>(cycle1));
 }
 
 TEST(Cli, HelpAndBadArguments) {
