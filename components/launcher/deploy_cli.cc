@@ -299,6 +299,9 @@ int run_up(const UpOptions& o) {
                              std::to_string(other->first) + ", " + other->second + "): `skinwbc down --domain " +
                              std::to_string(domain) + "` it first");
   }
+  // Before this client's participant too (GraphRunner's constructor does
+  // it for the supervisor's): stale shared-memory ports are not reused.
+  launcher::clean_stale_shm();
   const std::string log = run_dir + "/supervisor.log";
   const pid_t child = fork();
   if (child < 0) throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
