@@ -49,19 +49,10 @@ struct Target {
 
 bool pid_alive(pid_t pid) { return pid > 0 && (kill(pid, 0) == 0 || errno == EPERM); }
 
-/// Whether `pid` (not our child) is gone within `timeout`: no such
-/// process, or a zombie its parent has yet to reap.
+/// Whether `pid` (not our child) is gone within `timeout`.
 bool wait_exit(pid_t pid, std::chrono::milliseconds timeout) {
-  const auto gone = [pid] {
-    if (!pid_alive(pid)) return true;
-    std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
-    std::string line;
-    if (!std::getline(stat, line)) return true;
-    const auto paren = line.rfind(')');
-    return paren != std::string::npos && paren + 2 < line.size() && line[paren + 2] == 'Z';
-  };
   const auto until = Steady::now() + timeout;
-  while (!gone()) {
+  while (launcher::process_running(pid)) {
     if (Steady::now() >= until) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }

@@ -246,6 +246,15 @@ std::set<std::string> shm_files_in_use(const std::string& dir) {
 
 }  // namespace
 
+bool process_running(pid_t pid) {
+  if (pid <= 0 || (kill(pid, 0) != 0 && errno != EPERM)) return false;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat;
+  if (!std::getline(in, stat)) return false;
+  const auto paren = stat.rfind(')');  // the name, in parentheses, may hold anything
+  return paren == std::string::npos || paren + 2 >= stat.size() || stat[paren + 2] != 'Z';
+}
+
 int clean_stale_shm(const std::string& dir) {
   const auto used = shm_files_in_use(dir);
   int removed = 0;

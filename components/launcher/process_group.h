@@ -73,4 +73,9 @@ class ProcessGroup {
 /// Returns how many files were removed.
 int clean_stale_shm(const std::string& dir = "/dev/shm");
 
+/// Whether process `pid` runs: it exists and is not a zombie (a process
+/// that is not our child, such as a detached supervisor, stays one until
+/// its own parent reaps it).
+bool process_running(pid_t pid);
+
 }  // namespace skinwbc::launcher

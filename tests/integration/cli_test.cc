@@ -314,17 +314,6 @@ std::set<std::string> fastdds_shm_files() {
   return out;
 }
 
-// Whether `pid` runs: it exists and is not a zombie (the supervisor is
-// detached, and its new parent may reap it late).
-bool running(pid_t pid) {
-  if (kill(pid, 0) != 0) return false;
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string stat;
-  std::getline(in, stat);
-  const auto paren = stat.rfind(')');
-  return paren == std::string::npos || paren + 2 >= stat.size() || stat[paren + 2] != 'Z';
-}
-
 // Live processes whose command line names this DDS domain.
 std::vector<std::string> processes_on_domain(int domain) {
   std::vector<std::string> out;
@@ -406,7 +395,7 @@ TEST(Cli, UpStatusSwapStopStartDown) {
 
   ASSERT_EQ(test::run_capture(skinwbc_bin() + " down" + domain, out), 0) << out;
   down.done = true;
-  EXPECT_FALSE(running(supervisor)) << "the supervisor (pid " << supervisor << ") outlived `down`";
+  EXPECT_FALSE(launcher::process_running(supervisor)) << "the supervisor (pid " << supervisor << ") outlived `down`";
   const auto left = processes_on_domain(kDeployDomain);
   EXPECT_TRUE(left.empty()) << "left running after `down`: " << left.front();
   std::string new_files;

@@ -5,6 +5,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -125,4 +126,25 @@ TEST(ProcessGroup, StartsAProcessOnTheCpusAsked) {
   cpu_set_t after;
   ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof after, &after), 0);
   EXPECT_TRUE(CPU_EQUAL(&before, &after));
+}
+
+// A process that exited but was not reaped yet (a zombie) does not run;
+// neither does a pid that names no process.
+TEST(ProcessRunning, TellsARunningProcessFromAZombie) {
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    pause();
+    _exit(0);
+  }
+  EXPECT_TRUE(skinwbc::launcher::process_running(child));
+  kill(child, SIGKILL);
+  // Not reaped: wait until the kernel has made it a zombie.
+  siginfo_t info{};
+  ASSERT_EQ(waitid(P_PID, static_cast<id_t>(child), &info, WEXITED | WNOWAIT), 0);
+  EXPECT_FALSE(skinwbc::launcher::process_running(child));
+  waitpid(child, nullptr, 0);
+  EXPECT_FALSE(skinwbc::launcher::process_running(child));
+  EXPECT_FALSE(skinwbc::launcher::process_running(0));
+  EXPECT_TRUE(skinwbc::launcher::process_running(getpid()));
 }
