@@ -41,6 +41,7 @@
 
 using namespace skinwbc;
 using runtime::monotonic_ns;
+using runtime::sleep_until_ns;
 
 namespace {
 
@@ -183,13 +184,6 @@ void set_flags(runtime::Node& node, const Io& io, bool waiting, bool realtime) {
   if (waiting) f |= runtime::status_flags::kWaitingCommand;
   if (realtime) f |= runtime::status_flags::kRealTime;
   node.set_flags(f);
-}
-
-void sleep_until_ns(std::int64_t t) {
-  timespec ts{};
-  ts.tv_sec = t / 1'000'000'000LL;
-  ts.tv_nsec = t % 1'000'000'000LL;
-  clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
 }
 
 // The humanoid's side of the loop: HumanoidHardware and its topics.

@@ -47,8 +47,6 @@ struct Target {
   std::string graph;  // --graph FILE
 };
 
-bool pid_alive(pid_t pid) { return pid > 0 && (kill(pid, 0) == 0 || errno == EPERM); }
-
 /// Whether `pid` (not our child) is gone within `timeout`.
 bool wait_exit(pid_t pid, std::chrono::milliseconds timeout) {
   const auto until = Steady::now() + timeout;
@@ -66,7 +64,7 @@ std::optional<std::pair<pid_t, std::string>> live_supervisor(const std::string& 
   std::string graph;
   if (!(in >> pid)) return std::nullopt;
   in >> graph;
-  if (!pid_alive(static_cast<pid_t>(pid))) return std::nullopt;
+  if (!launcher::process_running(static_cast<pid_t>(pid))) return std::nullopt;
   return std::make_pair(static_cast<pid_t>(pid), graph);
 }
 
@@ -348,7 +346,7 @@ int run_up(const UpOptions& o) {
     std::ifstream in(log);
     std::string line;
     while (std::getline(in, line)) std::fprintf(stderr, "  %s\n", line.c_str());
-    if (pid_alive(child)) kill(child, SIGTERM);
+    if (launcher::process_running(child)) kill(child, SIGTERM);
     return 1;
   }
   client.gather(std::chrono::milliseconds(300));

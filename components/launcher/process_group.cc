@@ -201,12 +201,12 @@ std::vector<ProcessExit> ProcessGroup::stop_all(std::chrono::milliseconds grace)
   return out;
 }
 
-namespace {
-
 bool is_fastdds_shm_name(const std::string& n) {
   return n.rfind("fastrtps_", 0) == 0 || n.rfind("sem.fastrtps_", 0) == 0 ||
          n.rfind("fast_datasharing_", 0) == 0 || n.rfind("sem.fast_datasharing_", 0) == 0;
 }
+
+namespace {
 
 // Every /dev/shm file some live process holds open or has mapped.
 std::set<std::string> shm_files_in_use(const std::string& dir) {

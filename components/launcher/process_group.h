@@ -66,6 +66,10 @@ class ProcessGroup {
   std::vector<Child> children_;
 };
 
+/// Whether a /dev/shm file name is one of Fast DDS's: fastrtps_*,
+/// sem.fastrtps_*, fast_datasharing_*, sem.fast_datasharing_*.
+bool is_fastdds_shm_name(const std::string& name);
+
 /// Remove Fast DDS shared-memory files (/dev/shm/fastrtps_*, sem.fastrtps_*,
 /// fast_datasharing_*) that no live process has open or mapped: what crashed
 /// or killed participants leave behind. Files in use by anyone, including

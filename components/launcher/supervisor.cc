@@ -14,7 +14,6 @@
 #include <filesystem>
 #include <sstream>
 #include <thread>
-#include <time.h>
 
 #include "components/launcher/graph_check.h"
 #include "components/launcher/graph_edit.h"
@@ -384,11 +383,7 @@ std::optional<double> Supervisor::wait_for_quiet_instant() {
   const std::int64_t now = runtime::monotonic_ns();
   const auto at = tick_phase_.next_quiet(now, after_ns, kExecNs, kLeadNs);
   if (!at) return std::nullopt;
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(*at / 1'000'000'000);
-  ts.tv_nsec = static_cast<long>(*at % 1'000'000'000);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
+  runtime::sleep_until_ns(*at);
   return static_cast<double>(*at - now) * 1e-6;
 }
 

@@ -309,7 +309,7 @@ std::set<std::string> fastdds_shm_files() {
   std::set<std::string> out;
   for (const auto& e : std::filesystem::directory_iterator("/dev/shm")) {
     const std::string n = e.path().filename().string();
-    if (n.find("fastrtps_") != std::string::npos || n.find("fast_datasharing") != std::string::npos) out.insert(n);
+    if (launcher::is_fastdds_shm_name(n)) out.insert(n);
   }
   return out;
 }

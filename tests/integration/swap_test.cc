@@ -728,6 +728,24 @@ const test::StallProbe::Stall* stall_delaying_state_before(
                                     static_cast<std::int64_t>(period_of(it->second) * 1e9));
 }
 
+/// What of the machine's took the step before a state without a fresh
+/// command, if anything: a platform stall in it, a stall that delayed the
+/// state before it, or (neither) a kernel memory thread's run in it.
+struct MachineTook {
+  const test::StallProbe::Stall* stall = nullptr;
+  const test::StallProbe::Stall* delayed = nullptr;
+  const test::StallProbe::Run* kernel = nullptr;
+  bool stalled() const { return stall != nullptr || delayed != nullptr; }
+  bool any() const { return stalled() || kernel != nullptr; }
+};
+MachineTook machine_took(const RunRecord& r, std::map<std::uint64_t, msg::JointState>::const_iterator it) {
+  MachineTook m;
+  m.stall = stall_in_step(r, it);
+  if (m.stall == nullptr) m.delayed = stall_delaying_state_before(r, it);
+  if (!m.stalled()) m.kernel = kernel_run_in_step(r, it);
+  return m;
+}
+
 /// The states of `r` in [from, to] without a fresh command: `n` in all,
 /// `in_stall` of them in a step the platform stalled (StallProbe) or after
 /// a state a stall delayed (stall_delaying_state_before), `in_kernel` of
@@ -745,10 +763,10 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
        ++it) {
     if (msg::fresh_command(it->second)) continue;
     ++st.n;
-    const auto* stall = stall_in_step(r, it);
-    const auto* delayed = stall == nullptr ? stall_delaying_state_before(r, it) : nullptr;
-    const auto* kernel = stall == nullptr && delayed == nullptr ? kernel_run_in_step(r, it) : nullptr;
-    if (stall != nullptr || delayed != nullptr) ++st.in_stall;
+    const MachineTook m = machine_took(r, it);
+    const auto *stall = m.stall, *delayed = m.delayed;
+    const auto* kernel = m.kernel;
+    if (m.stalled()) ++st.in_stall;
     if (kernel != nullptr) ++st.in_kernel;
     if (st.at.size() > 600) continue;
     char buf[160];
@@ -840,15 +858,12 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
     auto it = sw.state.find(k);
     ASSERT_NE(it, sw.state.end()) << "no state recorded at cycle " << k << ", around the takeover " << K;
     if (msg::fresh_command(it->second)) continue;
-    const auto* stall = stall_in_step(sw, it);
-    const auto* delayed = stall_delaying_state_before(sw, it);
-    const auto* kernel = kernel_run_in_step(sw, it);
-    if (stall != nullptr || delayed != nullptr || kernel != nullptr) {
+    if (const MachineTook m = machine_took(sw, it); m.any()) {
       std::printf("real time, %s: cycle %llu, around the takeover %llu, missed in a step the machine took (%s)\n",
                   what, static_cast<unsigned long long>(k), static_cast<unsigned long long>(K),
-                  stall != nullptr     ? "a platform stall"
-                  : delayed != nullptr ? "a platform stall delayed the state before"
-                                       : sw.kernel_threads.at(kernel->thread).c_str());
+                  m.stall != nullptr     ? "a platform stall"
+                  : m.delayed != nullptr ? "a platform stall delayed the state before"
+                                         : sw.kernel_threads.at(m.kernel->thread).c_str());
       continue;
     }
     ADD_FAILURE() << "no fresh command at cycle " << k << ", around the takeover " << K

@@ -14,14 +14,13 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "components/runtime/clock.h"
+
 namespace skinwbc::test {
 namespace {
 
-std::int64_t now_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
-}
+using runtime::monotonic_ns;
+using runtime::sleep_until_ns;
 
 // A probe stores at most this many stalls per CPU (a few per second here).
 constexpr std::size_t kMaxStalls = 1 << 16;
@@ -72,7 +71,7 @@ StallProbe::StallProbe(std::vector<int> cpus, std::chrono::microseconds period, 
     open_run_.push_back(-1);
   }
   runs_.reserve(kMaxStalls);
-  last_wake_ns_ = now_ns();
+  last_wake_ns_ = monotonic_ns();
   for (std::size_t i = 0; i < cpus.size(); ++i) {
     per_cpu_[i].cpu = cpus[i];
     per_cpu_[i].stalls.reserve(kMaxStalls);
@@ -136,12 +135,10 @@ void StallProbe::run(PerCpu& p, bool reads_watched) {
     return;
   }
   p.started = 1;
-  std::int64_t deadline = now_ns() + period_ns_;
+  std::int64_t deadline = monotonic_ns() + period_ns_;
   while (!stop_.load(std::memory_order_relaxed)) {
-    const timespec ts{static_cast<time_t>(deadline / 1'000'000'000), static_cast<long>(deadline % 1'000'000'000)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
-    const std::int64_t t = now_ns();
+    sleep_until_ns(deadline);
+    const std::int64_t t = monotonic_ns();
     const std::int64_t late = t - deadline;
     ++p.wakeups;
     p.max_late_ns = std::max(p.max_late_ns, late);
