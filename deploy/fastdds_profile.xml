@@ -2,11 +2,23 @@
 <!--
   skinwbc's shipped Fast DDS 2.9 profile.
 
-  Keeps all DDS traffic on this machine: shared memory for data between local
-  processes, and UDP bound to 127.0.0.1 only (interface whitelist), with
-  discovery by unicast to initial peers on localhost and no multicast at all
-  (a custom metatraffic unicast locator removes the default multicast ones).
-  Multi-host graphs ship their own profile naming their namespace addresses.
+  Keeps all DDS traffic on this machine: UDP bound to 127.0.0.1 only
+  (interface whitelist), with discovery by unicast to initial peers on
+  localhost and no multicast at all (a custom metatraffic unicast locator
+  removes the default multicast ones), and shared memory beside it for
+  graphs that ask for it. Multi-host graphs ship their own profile naming
+  their namespace addresses.
+
+  Participants: `skinwbc_participant` (the default) carries everything over
+  UDP on 127.0.0.1; `skinwbc_participant_shm` adds the shared-memory
+  transport, chosen by SKINWBC_DDS_TRANSPORT=shm (`skinwbc up --transport
+  shm`). Why UDP is the default (docs/SUPERVISION.md, "Transport"): with
+  Fast DDS 2.9.1's shared memory, a SIGKILLed process can die holding the
+  interprocess mutex of a port; every peer thread that then writes to that
+  port blocks 1 s per attempt (Fast DDS's lock timeout), and the loop
+  stalled 1-2 s in the humanoid kill test. Over UDP a dead peer costs its
+  peers nothing, and the hop is no slower on this machine (same-run round
+  trips, docs/PERFORMANCE.md).
 
   Discovery: Fast DDS 2.9.1 can stall ~2.8 s on a lost discovery reply, so
   participants announce every 200 ms and send their first announcements in a
@@ -31,7 +43,58 @@
       </transport_descriptor>
     </transport_descriptors>
 
+    <!-- The default: UDP on 127.0.0.1 only. Kill-safe: a SIGKILLed
+         component leaves nothing its peers block on. -->
     <participant profile_name="skinwbc_participant" is_default_profile="true">
+      <rtps>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>skinwbc_udp_localhost</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <leaseDuration>
+              <sec>2</sec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>200000000</nanosec>
+            </leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period>
+                <sec>0</sec>
+                <nanosec>20000000</nanosec>
+              </period>
+            </initialAnnouncements>
+          </discovery_config>
+          <metatrafficUnicastLocatorList>
+            <locator>
+              <udpv4>
+                <address>127.0.0.1</address>
+              </udpv4>
+            </locator>
+          </metatrafficUnicastLocatorList>
+          <initialPeersList>
+            <locator>
+              <udpv4>
+                <address>127.0.0.1</address>
+              </udpv4>
+            </locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- Opt-in (SKINWBC_DDS_TRANSPORT=shm, `skinwbc up --transport shm`):
+         shared memory for data between local processes, and the same UDP
+         on 127.0.0.1. Not for graphs whose components may die: a process
+         SIGKILLed while it holds a port's interprocess mutex (its own port's
+         as a listener, or a peer's while it writes) leaves that mutex locked,
+         and every write to the port then blocks 1 s (Fast DDS's lock
+         timeout) until Fast DDS gives the port up; in the humanoid kill test
+         the loop stalled 1-2 s and the robot fell (docs/SUPERVISION.md). -->
+    <participant profile_name="skinwbc_participant_shm">
       <rtps>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
@@ -73,57 +136,9 @@
       </rtps>
     </participant>
 
-    <!-- The same without shared memory: UDP on 127.0.0.1 only, chosen by
-         SKINWBC_DDS_TRANSPORT=udp (`skinwbc up --transport udp`). For graphs
-         whose components get killed and restarted: with Fast DDS 2.9.1's
-         shared-memory transport a SIGKILLed participant's ports stalled its
-         peers, and a restarted instance took 1.2-2.7 s to serve (sometimes
-         never); over UDP 0.1-0.4 s (docs/SUPERVISION.md). -->
-    <participant profile_name="skinwbc_participant_udp">
-      <rtps>
-        <useBuiltinTransports>false</useBuiltinTransports>
-        <userTransports>
-          <transport_id>skinwbc_udp_localhost</transport_id>
-        </userTransports>
-        <builtin>
-          <discovery_config>
-            <leaseDuration>
-              <sec>2</sec>
-            </leaseDuration>
-            <leaseAnnouncement>
-              <sec>0</sec>
-              <nanosec>200000000</nanosec>
-            </leaseAnnouncement>
-            <initialAnnouncements>
-              <count>10</count>
-              <period>
-                <sec>0</sec>
-                <nanosec>20000000</nanosec>
-              </period>
-            </initialAnnouncements>
-          </discovery_config>
-          <metatrafficUnicastLocatorList>
-            <locator>
-              <udpv4>
-                <address>127.0.0.1</address>
-              </udpv4>
-            </locator>
-          </metatrafficUnicastLocatorList>
-          <initialPeersList>
-            <locator>
-              <udpv4>
-                <address>127.0.0.1</address>
-              </udpv4>
-            </locator>
-          </initialPeersList>
-        </builtin>
-      </rtps>
-    </participant>
-
     <!-- Per-cycle loop data (joint state, commands, references, sensors):
          reliable so lock-step never loses a step, volatile (a late joiner
-         wants the next cycle, not old ones), over the shared-memory
-         transport. A history of 64 samples: the lock-step loop itself never
+         wants the next cycle, not old ones). A history of 64 samples: the lock-step loop itself never
          has more than a cycle in flight, but a consumer outside it (a
          recorder, the gating in a PD+ID run) that falls up to 64 cycles
          behind for a moment must lose nothing; with 8, a 2-core machine

@@ -481,8 +481,9 @@ void add_deploy_commands(CLI::App& app, int& rc) {
     sub->add_option("--start-timeout", up_opts->start_timeout_s, "seconds allowed to come up")
         ->check(CLI::PositiveNumber);
     sub->add_option("--transport", up_opts->transport,
-                    "DDS transport of every component: shm (shared memory + UDP on 127.0.0.1) or udp "
-                    "(UDP on 127.0.0.1 only; restarted components rejoin much faster, docs/SUPERVISION.md)")
+                    "DDS transport of every component: udp (the default: UDP on 127.0.0.1 only) or shm "
+                    "(shared memory beside it; not kill-safe: a killed component can stall its peers 1-2 s, "
+                    "docs/SUPERVISION.md)")
         ->check(CLI::IsMember({"shm", "udp"}));
     if (is_up) {
       sub->add_flag("--foreground", up_opts->foreground, "supervise in this terminal instead of the background");

@@ -140,23 +140,23 @@ std::string host_profile_xml(const runtime::GraphSpec& graph, const std::string&
     if (n != nullptr && std::string(n) == "skinwbc_participant") participant = p;
   }
   if (participant == nullptr) throw fail("no <participant profile_name=\"skinwbc_participant\">");
-  // The other participant profiles (skinwbc_participant_udp) name the
-  // local transports this host's profile replaces: they go too.
+  // The transports every participant profile used (UDP on localhost; the
+  // shared memory of skinwbc_participant_shm) go, and with them the other
+  // participant profiles: this host's profile replaces them all.
+  std::set<std::string> old_ids;
   for (XMLElement* p = profiles->FirstChildElement("participant"); p != nullptr;) {
     XMLElement* next = p->NextSiblingElement("participant");
+    for (XMLElement* t = child(child(child(p, "rtps"), "userTransports"), "transport_id"); t != nullptr;
+         t = t->NextSiblingElement("transport_id")) {
+      if (t->GetText() != nullptr) old_ids.insert(t->GetText());
+    }
     if (p != participant) profiles->DeleteChild(p);
     p = next;
   }
   XMLElement* rtps = child(participant, "rtps");
   if (rtps == nullptr) throw fail("the participant profile has no <rtps>");
 
-  // The transports the shipped participant used (shared memory, UDP on
-  // localhost) go; keep the UDP descriptor's initial-peer probing range.
-  std::set<std::string> old_ids;
-  for (XMLElement* t = child(child(rtps, "userTransports"), "transport_id"); t != nullptr;
-       t = t->NextSiblingElement("transport_id")) {
-    if (t->GetText() != nullptr) old_ids.insert(t->GetText());
-  }
+  // Keep the UDP descriptor's initial-peer probing range.
   XMLElement* descriptors = child(profiles, "transport_descriptors");
   if (descriptors == nullptr) {
     descriptors = doc.NewElement("transport_descriptors");

@@ -42,10 +42,10 @@ void load_profile_once(const std::string& path) {
 std::string participant_profile_name() {
   const char* t = std::getenv("SKINWBC_DDS_TRANSPORT");
   const std::string transport = t != nullptr ? t : "";
-  if (transport.empty() || transport == "shm") return "skinwbc_participant";
-  if (transport == "udp") return "skinwbc_participant_udp";
-  throw DdsError("SKINWBC_DDS_TRANSPORT='" + transport + "': expected 'shm' (shared memory and UDP on "
-                 "127.0.0.1, the default) or 'udp' (UDP on 127.0.0.1 only)");
+  if (transport.empty() || transport == "udp") return "skinwbc_participant";
+  if (transport == "shm") return "skinwbc_participant_shm";
+  throw DdsError("SKINWBC_DDS_TRANSPORT='" + transport + "': expected 'udp' (UDP on 127.0.0.1 only, the default) "
+                 "or 'shm' (shared memory and UDP on 127.0.0.1)");
 }
 
 Participant::Participant(const std::string& name, int domain, const std::string& profile_path,

@@ -41,10 +41,13 @@ class DdsError : public std::runtime_error {
 /// The shipped profile: $SKINWBC_DDS_PROFILE if set, else the one in the
 /// source tree's deploy/ folder this build was configured from.
 std::string default_profile_path();
-/// The participant profile of that file to use: "skinwbc_participant"
-/// (shared memory and UDP on 127.0.0.1), or with SKINWBC_DDS_TRANSPORT=udp
-/// "skinwbc_participant_udp" (UDP only: what graphs whose components are
-/// killed and restarted want, docs/SUPERVISION.md). DdsError on another value.
+/// The participant profile of that file to use: "skinwbc_participant" (UDP
+/// on 127.0.0.1 only, the default), or with SKINWBC_DDS_TRANSPORT=shm
+/// "skinwbc_participant_shm" (shared memory beside the same UDP). UDP is the
+/// default because it is kill-safe: over Fast DDS 2.9.1's shared memory a
+/// SIGKILLed peer can leave a port's interprocess mutex locked, and every
+/// write to that port then blocks 1 s (docs/SUPERVISION.md). DdsError on
+/// another value.
 std::string participant_profile_name();
 
 enum class PortDirection { kRead, kWrite };
@@ -78,7 +81,8 @@ void use_graph_qos(const GraphSpec& graph);
 class Participant {
  public:
   /// Loads `profile_path` (once per process) and creates a participant on
-  /// `domain` from its "skinwbc_participant" profile, named `name`.
+  /// `domain` from its participant profile participant_profile_name()
+  /// names, named `name`.
   /// `listener`, if given, is installed at creation (no status mask: its
   /// participant-discovery callback only), so it hears every discovery; one
   /// set afterwards misses the peers found in between. It must outlive the

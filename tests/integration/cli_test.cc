@@ -334,7 +334,10 @@ std::vector<std::string> processes_on_domain(int domain) {
 // ID model live (the replacement live, the incumbent gone); `stop` and
 // `start` take the trajectory out and back; `down` stops everything. After
 // `down` no process of the domain is left, the supervisor is gone, and no
-// shared-memory file the graph made is left in /dev/shm.
+// shared-memory file the graph made is left in /dev/shm. The graph runs on
+// the opt-in shared-memory transport (`--transport shm`; UDP is the
+// default), so that there are such files for `down` to clean, and so that
+// the shared-memory path runs end to end in the suite.
 TEST(Cli, UpStatusSwapStopStartDown) {
   test::TempDir dir;
   setenv("SKINWBC_RUN_DIR", (dir.path() + "/run").c_str(), 1);
@@ -365,9 +368,12 @@ TEST(Cli, UpStatusSwapStopStartDown) {
     }
   } down{skinwbc_bin() + " down" + domain};
 
-  ASSERT_EQ(test::run_capture(skinwbc_bin() + " up " + graph, out), 0) << out;
+  ASSERT_EQ(test::run_capture(skinwbc_bin() + " up --transport shm " + graph, out), 0) << out;
   EXPECT_NE(out.find("graph 'arm_pd_id' up"), std::string::npos) << out;
   for (const auto& c : all) EXPECT_EQ(row_of(out, c).state, "active") << c << " after up:\n" << out;
+  int made = 0;
+  for (const auto& f : fastdds_shm_files()) made += shm_before.count(f) == 0 ? 1 : 0;
+  EXPECT_GT(made, 0) << "`up --transport shm` made no Fast DDS file in /dev/shm";
   std::string pid_line;
   std::ifstream(dir.path() + "/run/domain-" + std::to_string(kDeployDomain) + "/supervisor.pid") >> pid_line;
   const pid_t supervisor = static_cast<pid_t>(std::atol(pid_line.c_str()));

@@ -5,10 +5,14 @@
 
 #include <algorithm>
 #include <condition_variable>
+#include <cstdlib>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
 #include "components/launcher/process_group.h"
 #include "components/runtime/clock.h"
@@ -185,6 +189,66 @@ TEST_F(DdsTest, AListenerGivenAtCreationHearsAPeerThatWasThereFirst) {
     runtime::Participant late("late", 160, runtime::default_profile_path(), &names);
     EXPECT_TRUE(names.wait_for("first", 20s));
     late.get()->set_listener(nullptr, runtime::dds::StatusMask::none());
+  }
+}
+
+// What a participant gets from the shipped profile: by default UDP on
+// 127.0.0.1 and nothing else (kill-safe, docs/SUPERVISION.md); shared
+// memory only when SKINWBC_DDS_TRANSPORT=shm asks for it; a clear error on
+// any other value.
+TEST_F(DdsTest, TheDefaultTransportIsUdpOnLocalhostAndSharedMemoryIsOptIn) {
+  using eprosima::fastdds::rtps::SharedMemTransportDescriptor;
+  using eprosima::fastdds::rtps::UDPv4TransportDescriptor;
+  struct Transports {
+    int udp_localhost = 0, shm = 0, other = 0;
+    bool builtin = true;
+  };
+  const auto transports_of = [](runtime::Participant& p) {
+    const auto qos = p.get()->get_qos();
+    Transports t;
+    t.builtin = qos.transport().use_builtin_transports;
+    for (const auto& d : qos.transport().user_transports) {
+      if (const auto* u = dynamic_cast<const UDPv4TransportDescriptor*>(d.get())) {
+        if (u->interfaceWhiteList == std::vector<std::string>{"127.0.0.1"}) ++t.udp_localhost;
+        else ++t.other;
+      } else if (dynamic_cast<const SharedMemTransportDescriptor*>(d.get()) != nullptr) {
+        ++t.shm;
+      } else {
+        ++t.other;
+      }
+    }
+    return t;
+  };
+  ASSERT_EQ(std::getenv("SKINWBC_DDS_TRANSPORT"), nullptr) << "the test needs the default";
+  EXPECT_EQ(runtime::participant_profile_name(), "skinwbc_participant");
+  {
+    runtime::Participant p("default", 163, runtime::default_profile_path());
+    const Transports t = transports_of(p);
+    EXPECT_FALSE(t.builtin) << "Fast DDS's built-in transports would add every interface and shared memory";
+    EXPECT_EQ(t.udp_localhost, 1);
+    EXPECT_EQ(t.shm, 0) << "the default must not carry shared memory";
+    EXPECT_EQ(t.other, 0);
+  }
+  setenv("SKINWBC_DDS_TRANSPORT", "shm", 1);
+  struct Unset {
+    ~Unset() { unsetenv("SKINWBC_DDS_TRANSPORT"); }
+  } unset;
+  EXPECT_EQ(runtime::participant_profile_name(), "skinwbc_participant_shm");
+  {
+    runtime::Participant p("shm", 163, runtime::default_profile_path());
+    const Transports t = transports_of(p);
+    EXPECT_FALSE(t.builtin);
+    EXPECT_EQ(t.udp_localhost, 1);
+    EXPECT_EQ(t.shm, 1);
+    EXPECT_EQ(t.other, 0);
+  }
+  setenv("SKINWBC_DDS_TRANSPORT", "tcp", 1);
+  try {
+    runtime::participant_profile_name();
+    ADD_FAILURE() << "SKINWBC_DDS_TRANSPORT=tcp was accepted";
+  } catch (const runtime::DdsError& e) {
+    EXPECT_NE(std::string(e.what()).find("SKINWBC_DDS_TRANSPORT='tcp': expected 'udp'"), std::string::npos)
+        << e.what();
   }
 }
 
