@@ -17,8 +17,9 @@
   interprocess mutex of a port; every peer thread that then writes to that
   port blocks 1 s per attempt (Fast DDS's lock timeout), and the loop
   stalled 1-2 s in the humanoid kill test. Over UDP a dead peer costs its
-  peers nothing, and the hop is no slower on this machine (same-run round
-  trips, docs/PERFORMANCE.md).
+  peers nothing. The cost on this machine (same-run, docs/PERFORMANCE.md):
+  the hop within 6 %, the real-time loops no worse, the arm's lock-step
+  loop about 10 % fewer steps a second.
 
   Discovery: Fast DDS 2.9.1 can stall ~2.8 s on a lost discovery reply, so
   participants announce every 200 ms and send their first announcements in a
