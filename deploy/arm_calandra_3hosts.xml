@@ -7,11 +7,10 @@
     h2  the skin: skin and F/T readers, gating classifier, GP contact expert
     h3  the controller: trajectory source, ID model, whole-body optimizer
 
-  On each host (its address below must be one of its interfaces'):
-
-    skinwbc agent --graph deploy/arm_calandra_3hosts.xml --host h1   # on h1
-    skinwbc agent --graph deploy/arm_calandra_3hosts.xml --host h2   # on h2
-    skinwbc agent --graph deploy/arm_calandra_3hosts.xml --host h3   # on h3
+  On each host h1, h2 and h3 (its address below must be one of its
+  interfaces'), run `skinwbc agent` with this file as its graph and that
+  host's name as its host; docs/MULTIHOST.md has the command lines (an XML
+  comment may not hold a double hyphen).
 
   Every agent's DDS uses UDP on its host's address only and finds the others
   by unicast to the addresses listed here (no multicast, no shared memory).

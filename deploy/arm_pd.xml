@@ -3,7 +3,7 @@
   The 4-DoF iCub-like arm tracking a periodic reference under joint PD
   control (Calandra eq. 12 without the ID term), in deterministic lock-step.
 
-    skinwbc_launch --graph deploy/arm_pd.xml
+    skinwbc up deploy/arm_pd.xml     # README.md, docs/CLI.md
 
   Joint order everywhere: shoulder_pitch, shoulder_roll, shoulder_yaw, elbow.
   The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).

@@ -6,7 +6,7 @@
   the contact (threshold heuristic). The optimizer does not use them yet
   (tau_CM comes with the GP contact experts).
 
-    skinwbc_launch --graph deploy/arm_pd_bottle.xml
+    skinwbc up deploy/arm_pd_bottle.xml     # README.md, docs/CLI.md
 
   Joint order everywhere: shoulder_pitch, shoulder_roll, shoulder_yaw, elbow.
   The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).

@@ -5,7 +5,7 @@
   model's masses and inertias are 20 % off the sim's (mass_scale 1.2), as a
   real robot's CAD is.
 
-    skinwbc_launch --graph deploy/arm_pd_id.xml
+    skinwbc up deploy/arm_pd_id.xml     # README.md, docs/CLI.md
 
   Joint order everywhere: shoulder_pitch, shoulder_roll, shoulder_yaw, elbow.
   The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).

@@ -6,7 +6,7 @@
   commands are counted. The sim (the "hardware") has CPU 0 to itself; the
   trajectory source and the optimizer share CPU 1, all real-time (SCHED_RR).
 
-    skinwbc_launch --graph deploy/arm_pd_realtime.xml
+    skinwbc up deploy/arm_pd_realtime.xml     # README.md, docs/CLI.md
 
   Joint order everywhere: shoulder_pitch, shoulder_roll, shoulder_yaw, elbow.
   The reference starts at the sim's initial posture (-30, 30, 0, 45 deg).

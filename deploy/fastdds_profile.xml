@@ -11,8 +11,9 @@
 
   Participants: `skinwbc_participant` (the default) carries everything over
   UDP on 127.0.0.1; `skinwbc_participant_shm` adds the shared-memory
-  transport, chosen by SKINWBC_DDS_TRANSPORT=shm (`skinwbc up --transport
-  shm`). Why UDP is the default (docs/SUPERVISION.md, "Transport"): with
+  transport, chosen by SKINWBC_DDS_TRANSPORT=shm (what `skinwbc up` sets
+  for its transport option shm; a double hyphen may not stand in an XML
+  comment). Why UDP is the default (docs/SUPERVISION.md, "Transport"): with
   Fast DDS 2.9.1's shared memory, a SIGKILLed process can die holding the
   interprocess mutex of a port; every peer thread that then writes to that
   port blocks 1 s per attempt (Fast DDS's lock timeout), and the loop
@@ -87,7 +88,7 @@
       </rtps>
     </participant>
 
-    <!-- Opt-in (SKINWBC_DDS_TRANSPORT=shm, `skinwbc up --transport shm`):
+    <!-- Opt-in (SKINWBC_DDS_TRANSPORT=shm, or `skinwbc up` with transport shm):
          shared memory for data between local processes, and the same UDP
          on 127.0.0.1. Not for graphs whose components may die: a process
          SIGKILLed while it holds a port's interprocess mutex (its own port's

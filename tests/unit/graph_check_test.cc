@@ -286,6 +286,35 @@ TEST(ShippedGraphs, EveryOneValidates) {
 
 // Producers before consumers; the loop broken at the sim (one unmet input,
 // the command; first in the file among the components with one).
+// Every XML file in deploy/ (the graphs and the Fast DDS profile) is
+// well-formed for strict parsers too. tinyxml2 and Fast DDS accept a double
+// hyphen inside a comment; the XML specification does not, and xmllint and
+// editors reject such a file. Usage lines with options ("--graph") had
+// crept into five graphs' comments and the profile's that way.
+TEST(ShippedGraphs, NoCommentHoldsADoubleHyphen) {
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(kDeploy)) {
+    if (e.path().extension() != ".xml") continue;
+    ++files;
+    std::ifstream in(e.path());
+    std::stringstream text;
+    text << in.rdbuf();
+    const std::string s = text.str();
+    const auto line_of = [&](std::size_t at) { return 1 + std::count(s.begin(), s.begin() + at, '\n'); };
+    for (std::size_t open = s.find("<!--"); open != std::string::npos; open = s.find("<!--", open + 4)) {
+      const std::size_t body = open + 4, close = s.find("-->", body);
+      ASSERT_NE(close, std::string::npos) << e.path().string() << ":" << line_of(open) << ": a comment never closed";
+      const std::size_t dd = s.substr(body, close - body).find("--");
+      EXPECT_EQ(dd, std::string::npos) << e.path().string() << ":" << line_of(body + dd)
+                                       << ": '--' inside a comment (XML forbids it)";
+      EXPECT_FALSE(close > body && s[close - 1] == '-')
+          << e.path().string() << ":" << line_of(close) << ": a comment ends in '--->'";
+      open = close;
+    }
+  }
+  EXPECT_GE(files, 9) << "the graphs and the profile in " << kDeploy;
+}
+
 TEST(ShippedGraphs, HumanoidStandStartOrder) {
   const auto g = runtime::load_graph(kDeploy + "/humanoid_stand.xml");
   const std::vector<std::string> expected = {"sim", "trajectory", "humanoid_id", "balance", "wbo"};
