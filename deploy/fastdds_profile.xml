@@ -19,8 +19,9 @@
   port blocks 1 s per attempt (Fast DDS's lock timeout), and the loop
   stalled 1-2 s in the humanoid kill test. Over UDP a dead peer costs its
   peers nothing. The cost on this machine (same-run, docs/PERFORMANCE.md):
-  the hop within 6 %, the real-time loops no worse, the arm's lock-step
-  loop about 10 % fewer steps a second.
+  the hop within 10 % (3-6 % slower pinned, 9 % faster unpinned), the
+  real-time loops no worse, the arm's lock-step loop about 10 % fewer
+  steps a second.
 
   Discovery: Fast DDS 2.9.1 can stall ~2.8 s on a lost discovery reply, so
   participants announce every 200 ms and send their first announcements in a

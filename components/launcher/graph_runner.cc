@@ -100,12 +100,12 @@ GraphRunner::GraphRunner(RunnerOptions options)
   const std::string graph_abs = absolute(options_.graph_path);
   for (const auto& name : names_) members_.push_back(make_member(graph_.component(name), graph_abs));
   // Fast DDS shared-memory files no live process holds, left by an earlier
-  // run: a participant that took such a port over (Fast DDS 2.9.1 gives the
-  // lowest free id, so the same port numbers come back on the same domain)
-  // could never receive on it, and the graph hung at cycle 0 (4 of 4 runs
-  // of the humanoid kill test over shared memory, with an earlier run's
-  // port files left; docs/SUPERVISION.md). Gone before this graph's first
-  // participant, ours.
+  // run over shared memory (`--transport shm`): a participant that took
+  // such a port over (Fast DDS 2.9.1 gives the lowest free id, so the same
+  // port numbers come back on the same domain) could never receive on it,
+  // and the graph hung at cycle 0 (4 of 4 runs of the humanoid kill test
+  // over shared memory, with an earlier run's port files left;
+  // docs/SUPERVISION.md). Gone before this graph's first participant, ours.
   clean_stale_shm();
   participant_ = std::make_unique<runtime::Participant>(
       "launcher", domain_,

@@ -28,6 +28,7 @@
 #include "components/launcher/process_group.h"
 #include "components/recorder/recording.h"
 #include "tests/integration/harness.h"
+#include "tests/support/scoped_env.h"
 
 using namespace skinwbc;
 using runtime::LifecycleState;
@@ -340,10 +341,7 @@ std::vector<std::string> processes_on_domain(int domain) {
 // the shared-memory path runs end to end in the suite.
 TEST(Cli, UpStatusSwapStopStartDown) {
   test::TempDir dir;
-  setenv("SKINWBC_RUN_DIR", (dir.path() + "/run").c_str(), 1);
-  struct Unset {
-    ~Unset() { unsetenv("SKINWBC_RUN_DIR"); }
-  } unset;
+  const test::ScopedEnv run_dir("SKINWBC_RUN_DIR", dir.path() + "/run");
   std::string xml = read_text(std::string(SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS) + "/arm_pd_id.xml");
   for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
            {"domain=\"20\"", "domain=\"" + std::to_string(kDeployDomain) + "\""},

@@ -47,6 +47,7 @@
 #include "components/runtime/peer_health.h"
 #include "components/runtime/types.h"
 #include "tests/integration/harness.h"
+#include "tests/support/scoped_env.h"
 
 #ifndef SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS
 #error "SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS must be defined by the build"
@@ -59,29 +60,13 @@ using launcher::Event;
 using launcher::EventKind;
 using runtime::LifecycleState;
 
-// For as long as it lives, the process (and every component it starts)
-// runs on the shipped default transport, UDP on 127.0.0.1
+// The kill tests run on the shipped default transport, UDP on 127.0.0.1
 // (deploy/fastdds_profile.xml), whatever SKINWBC_DDS_TRANSPORT the caller
-// set: the kill tests prove that the default survives kills. Over the
-// opt-in shared memory a SIGKILLed process can leave a port's mutex locked,
-// and its peers' writes then block 1 s each (docs/SUPERVISION.md).
-class DefaultTransport {
- public:
-  DefaultTransport() {
-    if (const char* v = std::getenv(kVar)) saved_ = v, had_ = true;
-    unsetenv(kVar);
-  }
-  ~DefaultTransport() {
-    if (had_) setenv(kVar, saved_.c_str(), 1);
-  }
-  DefaultTransport(const DefaultTransport&) = delete;
-  DefaultTransport& operator=(const DefaultTransport&) = delete;
-
- private:
-  static constexpr const char* kVar = "SKINWBC_DDS_TRANSPORT";
-  std::string saved_;
-  bool had_ = false;
-};
+// set (the components inherit it): they prove that the default survives
+// kills. Over the opt-in shared memory a SIGKILLed process can leave a
+// port's mutex locked, and its peers' writes then block 1 s each
+// (docs/SUPERVISION.md).
+test::ScopedEnv default_transport() { return {"SKINWBC_DDS_TRANSPORT", std::nullopt}; }
 using Clock = std::chrono::steady_clock;
 
 const std::string kDeploy = SKINWBC_SOURCE_DEPLOY_DIR_FOR_TESTS;
@@ -255,7 +240,7 @@ std::string humanoid_graph(double duration) {
 }
 
 TEST(Supervision, HumanoidSurvivesEachKill) {
-  const DefaultTransport transport;
+  const test::ScopedEnv transport = default_transport();
   test::TempDir dir;
   // Kills after the IV-B estimates (2.8 s), one at a time: each at least
   // 1 s of sim time after the previous one's new instance served (what is
@@ -440,7 +425,7 @@ std::string arm_graph(double duration, const std::string& model) {
 // the case of a topic with several writers: tau_cm stays live through
 // expert0, and only expert1's term may go.
 TEST(Supervision, ArmSurvivesEachKill) {
-  const DefaultTransport transport;
+  const test::ScopedEnv transport = default_transport();
   test::TempDir dir;
   const std::string model = dir.path() + "/expert.gp";
   gp::save_model(small_contact_model(), model);

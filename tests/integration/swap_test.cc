@@ -764,8 +764,7 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
     if (msg::fresh_command(it->second)) continue;
     ++st.n;
     const MachineTook m = machine_took(r, it);
-    const auto *stall = m.stall, *delayed = m.delayed;
-    const auto* kernel = m.kernel;
+    const auto& [stall, delayed, kernel] = m;
     if (m.stalled()) ++st.in_stall;
     if (kernel != nullptr) ++st.in_kernel;
     if (st.at.size() > 600) continue;

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <condition_variable>
-#include <cstdlib>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -20,6 +19,7 @@
 #include "components/runtime/dds.h"
 #include "components/runtime/inbox.h"
 #include "tests/support/alloc_counter.h"
+#include "tests/support/scoped_env.h"
 
 using namespace skinwbc;
 using namespace std::chrono_literals;
@@ -219,7 +219,7 @@ TEST_F(DdsTest, TheDefaultTransportIsUdpOnLocalhostAndSharedMemoryIsOptIn) {
     }
     return t;
   };
-  ASSERT_EQ(std::getenv("SKINWBC_DDS_TRANSPORT"), nullptr) << "the test needs the default";
+  test::ScopedEnv transport("SKINWBC_DDS_TRANSPORT", std::nullopt);
   EXPECT_EQ(runtime::participant_profile_name(), "skinwbc_participant");
   {
     runtime::Participant p("default", 163, runtime::default_profile_path());
@@ -229,10 +229,7 @@ TEST_F(DdsTest, TheDefaultTransportIsUdpOnLocalhostAndSharedMemoryIsOptIn) {
     EXPECT_EQ(t.shm, 0) << "the default must not carry shared memory";
     EXPECT_EQ(t.other, 0);
   }
-  setenv("SKINWBC_DDS_TRANSPORT", "shm", 1);
-  struct Unset {
-    ~Unset() { unsetenv("SKINWBC_DDS_TRANSPORT"); }
-  } unset;
+  transport.set("shm");
   EXPECT_EQ(runtime::participant_profile_name(), "skinwbc_participant_shm");
   {
     runtime::Participant p("shm", 163, runtime::default_profile_path());
@@ -242,7 +239,7 @@ TEST_F(DdsTest, TheDefaultTransportIsUdpOnLocalhostAndSharedMemoryIsOptIn) {
     EXPECT_EQ(t.shm, 1);
     EXPECT_EQ(t.other, 0);
   }
-  setenv("SKINWBC_DDS_TRANSPORT", "tcp", 1);
+  transport.set("tcp");
   try {
     runtime::participant_profile_name();
     ADD_FAILURE() << "SKINWBC_DDS_TRANSPORT=tcp was accepted";

@@ -284,8 +284,6 @@ TEST(ShippedGraphs, EveryOneValidates) {
   }
 }
 
-// Producers before consumers; the loop broken at the sim (one unmet input,
-// the command; first in the file among the components with one).
 // Every XML file in deploy/ (the graphs and the Fast DDS profile) is
 // well-formed for strict parsers too. tinyxml2 and Fast DDS accept a double
 // hyphen inside a comment; the XML specification does not, and xmllint and
@@ -304,9 +302,9 @@ TEST(ShippedGraphs, NoCommentHoldsADoubleHyphen) {
     for (std::size_t open = s.find("<!--"); open != std::string::npos; open = s.find("<!--", open + 4)) {
       const std::size_t body = open + 4, close = s.find("-->", body);
       ASSERT_NE(close, std::string::npos) << e.path().string() << ":" << line_of(open) << ": a comment never closed";
-      const std::size_t dd = s.substr(body, close - body).find("--");
-      EXPECT_EQ(dd, std::string::npos) << e.path().string() << ":" << line_of(body + dd)
-                                       << ": '--' inside a comment (XML forbids it)";
+      // The search stops at the closing "-->" at the latest.
+      const std::size_t dd = s.find("--", body);
+      EXPECT_EQ(dd, close) << e.path().string() << ":" << line_of(dd) << ": '--' inside a comment (XML forbids it)";
       EXPECT_FALSE(close > body && s[close - 1] == '-')
           << e.path().string() << ":" << line_of(close) << ": a comment ends in '--->'";
       open = close;
@@ -315,6 +313,8 @@ TEST(ShippedGraphs, NoCommentHoldsADoubleHyphen) {
   EXPECT_GE(files, 9) << "the graphs and the profile in " << kDeploy;
 }
 
+// Producers before consumers; the loop broken at the sim (one unmet input,
+// the command; first in the file among the components with one).
 TEST(ShippedGraphs, HumanoidStandStartOrder) {
   const auto g = runtime::load_graph(kDeploy + "/humanoid_stand.xml");
   const std::vector<std::string> expected = {"sim", "trajectory", "humanoid_id", "balance", "wbo"};
