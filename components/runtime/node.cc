@@ -1,11 +1,12 @@
 #include "components/runtime/node.h"
 
 #include <CLI/CLI.hpp>
-#include <dirent.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/mman.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -146,7 +147,9 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   publish_status();
 }
 
-Node::~Node() = default;
+Node::~Node() {
+  if (task_fd_ >= 0) close(task_fd_);
+}
 
 void Node::request_stop() {
   stop_.store(true);
@@ -186,23 +189,47 @@ void Node::set_flags(unsigned flags) {
   flags_ = flags;
 }
 
-namespace {
 /// Every thread of this process (the DDS threads too) to `policy`; false if
-/// the OS refused any (errno says why).
-bool schedule_all_threads(int policy, int priority) {
-  DIR* d = opendir("/proc/self/task");
-  if (d == nullptr) return false;
+/// the OS refused any (errno says why). Reads /proc/self/task through a
+/// descriptor opened once and a fixed buffer: called from a running loop (a
+/// swap's change of role) it allocates nothing.
+bool Node::schedule_all_threads(int policy, int priority) {
+  if (task_fd_ < 0) task_fd_ = open("/proc/self/task", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (task_fd_ < 0) return false;
+  if (lseek(task_fd_, 0, SEEK_SET) != 0) return false;
   sched_param sp{};
   sp.sched_priority = priority;
   bool ok = true;
-  while (const dirent* e = readdir(d)) {
-    if (e->d_name[0] == '.') continue;
-    ok = sched_setscheduler(static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10)), policy, &sp) == 0 && ok;
+  int first_errno = 0;
+  for (;;) {
+    const long n = syscall(SYS_getdents64, task_fd_, task_buf_.data(), task_buf_.size());
+    if (n <= 0) {
+      if (n < 0) return false;
+      break;
+    }
+    for (long off = 0; off < n;) {
+      // struct linux_dirent64: d_ino, d_off, d_reclen, d_type, d_name
+      const char* rec = task_buf_.data() + off;
+      unsigned short reclen;
+      std::memcpy(&reclen, rec + 16, sizeof reclen);
+      const char* name = rec + 19;
+      off += reclen;
+      if (name[0] < '0' || name[0] > '9') continue;
+      if (sched_setscheduler(static_cast<pid_t>(std::strtol(name, nullptr, 10)), policy, &sp) != 0 && ok) {
+        ok = false;
+        first_errno = errno;
+      }
+    }
   }
-  closedir(d);
+  if (!ok) errno = first_errno;
   return ok;
 }
-}  // namespace
+
+void Node::set_background(bool background) {
+  if (background == background_) return;
+  background_ = background;
+  if (realtime_) schedule_all_threads(SCHED_RR, background_ ? kBackgroundPriority : rt_priority_);
+}
 
 void Node::set_state(LifecycleState s) {
   state_ = s;
@@ -226,9 +253,10 @@ void Node::set_state(LifecycleState s) {
                    "may take page faults\n", name_.c_str(), p.failed, p.failed + p.mappings, p.first_failed.c_str(),
                    std::strerror(p.first_errno));
     }
-    if (!schedule_all_threads(SCHED_RR, rt_priority_)) {
+    const int prio = background_ ? kBackgroundPriority : rt_priority_;
+    if (!schedule_all_threads(SCHED_RR, prio)) {
       std::fprintf(stderr, "skinwbc '%s': warning: SCHED_RR %d refused (%s); running with normal scheduling\n",
-                   name_.c_str(), rt_priority_, std::strerror(errno));
+                   name_.c_str(), prio, std::strerror(errno));
     }
   } else if (realtime_ && (s == LifecycleState::kShutdown || s == LifecycleState::kError)) {
     // Shutting down (a retired incumbent, a stopped graph) at normal

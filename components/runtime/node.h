@@ -24,11 +24,16 @@
 ///                       priority, so a component started or stopped
 ///                       beside a running loop (a swap's replacement, a
 ///                       restart, a retired incumbent) takes no CPU from
-///                       it. Refused by the OS: a warning, not an error
-///                       (the loop still runs, with more jitter).      (0)
+///                       it. While the node's output is not the loop's
+///                       (a swap's replacement in shadow, a retired
+///                       incumbent) it runs at kBackgroundPriority (1)
+///                       instead (set_background). Refused by the OS: a
+///                       warning, not an error (the loop still runs, with
+///                       more jitter).                                 (0)
 ///   cpus            -   CPUs the process (DDS threads included) may run on,
 ///                       e.g. "1" or "0,1"                          ("any")
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -116,6 +121,17 @@ class Node {
 
   void set_state(LifecycleState s);
   LifecycleState state() const { return state_; }
+
+  /// A real-time node whose output is not the loop's (a swap's replacement
+  /// in shadow, a retired incumbent, an aborted replacement; swap.h) runs
+  /// every thread at kBackgroundPriority instead of its rt_priority: above
+  /// every process at normal priority, below every loop. Its computing then
+  /// takes no CPU the live chain wants. Before activation it only chooses
+  /// the priority activation takes. O(1) when unchanged; a change is a
+  /// sched_setscheduler per thread, and allocates nothing.
+  void set_background(bool background);
+  bool background() const { return background_; }
+  static constexpr int kBackgroundPriority = 1;
   /// Set the status flags; a change is stamped (flags_changed_ns) so an
   /// observer can tell when it happened however late it hears of it.
   void set_flags(unsigned flags);
@@ -177,6 +193,10 @@ class Node {
   LifecycleState state_ = LifecycleState::kConfiguring;
   int rt_priority_ = 0;
   bool realtime_ = false;  // SCHED_RR: from activation until it shuts down
+  bool background_ = false;  // set_background()
+  bool schedule_all_threads(int policy, int priority);
+  int task_fd_ = -1;                  // /proc/self/task, opened at the first use
+  std::array<char, 4096> task_buf_{};  // its entries (getdents64)
   std::set<std::string> own_shm_;  // its participant's shared-memory files (memory_lock.h)
   unsigned flags_ = 0;
   std::uint64_t cycle_ = 0;

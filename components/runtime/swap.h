@@ -142,6 +142,15 @@ class SwapOrders {
   /// Whether this component writes its output for `cycle`; updates the role.
   bool commands(std::uint64_t cycle);
   SwapRole role() const { return role_; }
+  /// Whether this component's output is not the loop's, now or at the
+  /// coming takeover: a replacement in shadow until it confirms at D, a
+  /// retired incumbent, an aborted replacement (Node::set_background). A
+  /// replacement turns foreground at D, not at K, so that it runs at the
+  /// loop's priority before its first command.
+  bool background() const {
+    return (role_ == SwapRole::kShadow && !confirmed_) || role_ == SwapRole::kRetired ||
+           role_ == SwapRole::kAborted;
+  }
   std::uint64_t takeover_cycle() const { return cycle_; }
   /// Cycles of bumpless transfer after a takeover (parameter swap_blend).
   std::uint64_t blend_cycles() const { return blend_; }
@@ -188,6 +197,7 @@ class SlotOutput {
       if (orders_->role() == SwapRole::kShadow) {
         incumbent_ = std::make_unique<Reader<T>>(node.participant(), topic, qos::kControl);
       }
+      node_.set_background(orders_->background());
       publish_stats();
     }
   }
@@ -243,6 +253,7 @@ class SlotOutput {
     } else if (commands) {
       out_.write(sample);
     }
+    node_.set_background(orders_->background());
     if (orders_->role() != before) publish_stats();
   }
 

@@ -1,0 +1,148 @@
+// How a real-time node schedules its threads (components/runtime/node.h):
+// SCHED_RR at its rt_priority from activation, every thread of the process
+// (the DDS ones too); kBackgroundPriority while its output is not the
+// loop's (a swap's shadow, a retired incumbent), without allocating; normal
+// scheduling again at shutdown. Checked on a real node, by reading each
+// thread's policy and priority back from the kernel.
+#include <dirent.h>
+#include <gtest/gtest.h>
+#include <sched.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "components/launcher/process_group.h"
+#include "components/runtime/node.h"
+#include "tests/support/malloc_counter.h"
+
+namespace skinwbc::runtime {
+namespace {
+
+struct Sched {
+  int policy = -1;
+  int priority = -1;
+};
+
+/// The policy and priority of every thread of this process.
+std::vector<Sched> every_thread() {
+  std::vector<Sched> out;
+  DIR* d = opendir("/proc/self/task");
+  if (d == nullptr) return out;
+  while (const dirent* e = readdir(d)) {
+    if (e->d_name[0] == '.') continue;
+    const auto tid = static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10));
+    sched_param sp{};
+    Sched s;
+    s.policy = sched_getscheduler(tid);
+    if (s.policy >= 0 && sched_getparam(tid, &sp) == 0) s.priority = sp.sched_priority;
+    out.push_back(s);
+  }
+  closedir(d);
+  return out;
+}
+
+/// "" if every thread runs `policy` at `priority`, else the first that does not.
+std::string all_at(int policy, int priority) {
+  const auto threads = every_thread();
+  if (threads.size() < 2) return "only " + std::to_string(threads.size()) + " thread(s) seen";
+  for (const Sched& s : threads) {
+    if (s.policy != policy || s.priority != priority) {
+      return "a thread runs policy " + std::to_string(s.policy) + " priority " + std::to_string(s.priority) +
+             ", expected " + std::to_string(policy) + " / " + std::to_string(priority) + " (of " +
+             std::to_string(threads.size()) + " threads)";
+    }
+  }
+  return "";
+}
+
+class NodeSchedule : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // Real-time scheduling needs CAP_SYS_NICE (root, as the tests run).
+    sched_param sp{};
+    sp.sched_priority = 1;
+    if (sched_setscheduler(0, SCHED_RR, &sp) != 0) GTEST_SKIP() << "SCHED_RR refused: needs CAP_SYS_NICE";
+    sp.sched_priority = 0;
+    sched_setscheduler(0, SCHED_OTHER, &sp);
+    char tmpl[] = "/tmp/skinwbc_node_schedule_XXXXXX";
+    dir_ = mkdtemp(tmpl);
+    graph_ = dir_ + "/g.xml";
+    std::ofstream(graph_) << "<graph name=\"g\" domain=\"164\">\n"
+                             "  <component name=\"c\" executable=\"skinwbc_balance\">\n"
+                             "    <param name=\"rt_priority\" value=\"7\"/>\n"
+                             "  </component>\n"
+                             "</graph>\n";
+  }
+  void TearDown() override {
+    if (!dir_.empty()) {
+      std::remove(graph_.c_str());
+      rmdir(dir_.c_str());
+    }
+    // The node's threads took SCHED_RR: none is left, but the main thread
+    // goes back to normal scheduling whatever the test did.
+    sched_param sp{};
+    sched_setscheduler(0, SCHED_OTHER, &sp);
+    launcher::clean_stale_shm();
+  }
+  std::string dir_, graph_;
+};
+
+TEST_F(NodeSchedule, EveryThreadTakesTheLoopPriorityAtActivationAndBackgroundWithoutAllocating) {
+  std::atomic<bool> stop{false};
+  dds::GuardCondition guard;
+  NodeOptions o;
+  o.graph_path = graph_;
+  o.name = "c";
+  Node node(o, stop, guard);
+  // Before activation: start-up runs at normal priority (node.h).
+  EXPECT_EQ(all_at(SCHED_OTHER, 0), "");
+
+  node.set_state(LifecycleState::kActive);
+  EXPECT_EQ(all_at(SCHED_RR, 7), "") << "at activation";
+
+  std::size_t mallocs = 0;
+  {
+    const std::size_t before = test::thread_mallocs();
+    node.set_background(true);
+    mallocs += test::thread_mallocs() - before;
+  }
+  EXPECT_TRUE(node.background());
+  EXPECT_EQ(all_at(SCHED_RR, Node::kBackgroundPriority), "") << "in the background";
+  {
+    const std::size_t before = test::thread_mallocs();
+    node.set_background(true);   // unchanged: nothing to do
+    node.set_background(false);  // the loop's priority again
+    mallocs += test::thread_mallocs() - before;
+  }
+  EXPECT_EQ(all_at(SCHED_RR, 7), "") << "back in the foreground";
+  EXPECT_EQ(mallocs, 0u) << "a change of role allocated";
+
+  node.set_state(LifecycleState::kShutdown);
+  EXPECT_EQ(all_at(SCHED_OTHER, 0), "") << "at shutdown";
+}
+
+TEST_F(NodeSchedule, ABackgroundNodeActivatesAtTheBackgroundPriority) {
+  // A swap's replacement is in shadow from its start (SlotOutput's
+  // constructor): its activation must never take the loop's priority.
+  std::atomic<bool> stop{false};
+  dds::GuardCondition guard;
+  NodeOptions o;
+  o.graph_path = graph_;
+  o.name = "c";
+  Node node(o, stop, guard);
+  node.set_background(true);
+  EXPECT_EQ(all_at(SCHED_OTHER, 0), "") << "before activation nothing changes";
+  node.set_state(LifecycleState::kActive);
+  EXPECT_EQ(all_at(SCHED_RR, Node::kBackgroundPriority), "") << "at activation in the background";
+  node.set_background(false);
+  EXPECT_EQ(all_at(SCHED_RR, 7), "") << "at the decide cycle";
+  node.set_state(LifecycleState::kShutdown);
+}
+
+}  // namespace
+}  // namespace skinwbc::runtime
