@@ -1,12 +1,12 @@
 #include "components/runtime/node.h"
 
 #include <CLI/CLI.hpp>
+#include <dirent.h>
 #include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/mman.h>
-#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -190,9 +190,10 @@ void Node::set_flags(unsigned flags) {
 }
 
 /// Every thread of this process (the DDS threads too) to `policy`; false if
-/// the OS refused any (errno says why). Reads /proc/self/task through a
-/// descriptor opened once and a fixed buffer: called from a running loop (a
-/// swap's change of role) it allocates nothing.
+/// the OS refused any (errno says why). Reads /proc/self/task with
+/// getdents64 through a descriptor opened once, into a fixed buffer:
+/// called from a running loop (a swap's change of role) it allocates
+/// nothing, where opendir/readdir would.
 bool Node::schedule_all_threads(int policy, int priority) {
   if (task_fd_ < 0) task_fd_ = open("/proc/self/task", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (task_fd_ < 0) return false;
@@ -202,20 +203,14 @@ bool Node::schedule_all_threads(int policy, int priority) {
   bool ok = true;
   int first_errno = 0;
   for (;;) {
-    const long n = syscall(SYS_getdents64, task_fd_, task_buf_.data(), task_buf_.size());
-    if (n <= 0) {
-      if (n < 0) return false;
-      break;
-    }
-    for (long off = 0; off < n;) {
-      // struct linux_dirent64: d_ino, d_off, d_reclen, d_type, d_name
-      const char* rec = task_buf_.data() + off;
-      unsigned short reclen;
-      std::memcpy(&reclen, rec + 16, sizeof reclen);
-      const char* name = rec + 19;
-      off += reclen;
-      if (name[0] < '0' || name[0] > '9') continue;
-      if (sched_setscheduler(static_cast<pid_t>(std::strtol(name, nullptr, 10)), policy, &sp) != 0 && ok) {
+    const ssize_t n = getdents64(task_fd_, task_buf_.data(), task_buf_.size());
+    if (n < 0) return false;
+    if (n == 0) break;
+    for (ssize_t off = 0; off < n;) {
+      const auto* e = reinterpret_cast<const dirent64*>(task_buf_.data() + off);
+      off += e->d_reclen;
+      if (e->d_name[0] < '0' || e->d_name[0] > '9') continue;  // "." and ".."
+      if (sched_setscheduler(static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10)), policy, &sp) != 0 && ok) {
         ok = false;
         first_errno = errno;
       }

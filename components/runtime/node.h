@@ -170,6 +170,8 @@ class Node {
   void flush_status() { status_writer_->flush(std::chrono::milliseconds(300)); }
 
  private:
+  bool schedule_all_threads(int policy, int priority);
+
   struct Requirement {
     std::function<int()> matched;
     int count;
@@ -194,9 +196,8 @@ class Node {
   int rt_priority_ = 0;
   bool realtime_ = false;  // SCHED_RR: from activation until it shuts down
   bool background_ = false;  // set_background()
-  bool schedule_all_threads(int policy, int priority);
-  int task_fd_ = -1;                  // /proc/self/task, opened at the first use
-  std::array<char, 4096> task_buf_{};  // its entries (getdents64)
+  int task_fd_ = -1;         // /proc/self/task, opened at the first use
+  alignas(8) std::array<char, 4096> task_buf_{};  // its entries (getdents64, struct dirent64)
   std::set<std::string> own_shm_;  // its participant's shared-memory files (memory_lock.h)
   unsigned flags_ = 0;
   std::uint64_t cycle_ = 0;

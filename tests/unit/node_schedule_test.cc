@@ -13,6 +13,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -83,22 +84,27 @@ class NodeSchedule : public ::testing::Test {
       std::remove(graph_.c_str());
       rmdir(dir_.c_str());
     }
-    // The node's threads took SCHED_RR: none is left, but the main thread
-    // goes back to normal scheduling whatever the test did.
+    // The node rescheduled every thread of this process, the test's main
+    // thread too: it goes back to normal scheduling whatever the test did.
     sched_param sp{};
     sched_setscheduler(0, SCHED_OTHER, &sp);
     launcher::clean_stale_shm();
   }
+  /// A real node ("c", rt_priority 7) of the graph written in SetUp.
+  std::unique_ptr<Node> make_node() {
+    NodeOptions o;
+    o.graph_path = graph_;
+    o.name = "c";
+    return std::make_unique<Node>(o, stop_, guard_);
+  }
   std::string dir_, graph_;
+  std::atomic<bool> stop_{false};
+  dds::GuardCondition guard_;
 };
 
 TEST_F(NodeSchedule, EveryThreadTakesTheLoopPriorityAtActivationAndBackgroundWithoutAllocating) {
-  std::atomic<bool> stop{false};
-  dds::GuardCondition guard;
-  NodeOptions o;
-  o.graph_path = graph_;
-  o.name = "c";
-  Node node(o, stop, guard);
+  const auto owned = make_node();
+  Node& node = *owned;
   // Before activation: start-up runs at normal priority (node.h).
   EXPECT_EQ(all_at(SCHED_OTHER, 0), "");
 
@@ -129,12 +135,8 @@ TEST_F(NodeSchedule, EveryThreadTakesTheLoopPriorityAtActivationAndBackgroundWit
 TEST_F(NodeSchedule, ABackgroundNodeActivatesAtTheBackgroundPriority) {
   // A swap's replacement is in shadow from its start (SlotOutput's
   // constructor): its activation must never take the loop's priority.
-  std::atomic<bool> stop{false};
-  dds::GuardCondition guard;
-  NodeOptions o;
-  o.graph_path = graph_;
-  o.name = "c";
-  Node node(o, stop, guard);
+  const auto owned = make_node();
+  Node& node = *owned;
   node.set_background(true);
   EXPECT_EQ(all_at(SCHED_OTHER, 0), "") << "before activation nothing changes";
   node.set_state(LifecycleState::kActive);
