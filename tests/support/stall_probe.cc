@@ -25,6 +25,30 @@ using runtime::sleep_until_ns;
 // A probe stores at most this many stalls per CPU (a few per second here).
 constexpr std::size_t kMaxStalls = 1 << 16;
 
+/// `cpu`'s steal ticks and all its ticks from /proc/stat ("cpuN user nice
+/// system idle iowait irq softirq steal guest guest_nice"; guest time is
+/// inside user already); false if that line is not there.
+bool read_cpu_ticks(int cpu, std::uint64_t& steal, std::uint64_t& ticks) {
+  std::ifstream f("/proc/stat");
+  const std::string want = "cpu" + std::to_string(cpu);
+  std::string line;
+  while (std::getline(f, line)) {
+    std::istringstream in(line);
+    std::string name;
+    in >> name;
+    if (name != want) continue;
+    std::uint64_t v[8] = {};
+    for (auto& x : v) {
+      if (!(in >> x)) return false;
+    }
+    steal = v[7];
+    ticks = 0;
+    for (const auto x : v) ticks += x;
+    return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 std::vector<StallProbe::Watched> StallProbe::platform_threads() {
@@ -71,10 +95,11 @@ StallProbe::StallProbe(std::vector<int> cpus, std::chrono::microseconds period, 
     open_run_.push_back(-1);
   }
   runs_.reserve(kMaxStalls);
-  last_wake_ns_ = monotonic_ns();
+  last_wake_ns_ = started_ns_ = monotonic_ns();
   for (std::size_t i = 0; i < cpus.size(); ++i) {
     per_cpu_[i].cpu = cpus[i];
     per_cpu_[i].stalls.reserve(kMaxStalls);
+    per_cpu_[i].ticks_read = read_cpu_ticks(cpus[i], per_cpu_[i].steal0, per_cpu_[i].ticks0);
   }
   for (PerCpu& p : per_cpu_) {
     const bool first = &p == &per_cpu_.front();
@@ -153,8 +178,10 @@ void StallProbe::stop() {
   if (stopped_) return;
   stopped_ = true;
   stop_ = true;
+  stopped_ns_ = monotonic_ns();
   for (PerCpu& p : per_cpu_) {
     if (p.thread.joinable()) p.thread.join();
+    if (p.ticks_read) p.ticks_read = read_cpu_ticks(p.cpu, p.steal1, p.ticks1);
   }
   for (const PerCpu& p : per_cpu_) {
     all_.insert(all_.end(), p.stalls.begin(), p.stalls.end());
@@ -162,6 +189,27 @@ void StallProbe::stop() {
     max_late_ns_ = std::max(max_late_ns_, p.max_late_ns);
   }
   std::sort(all_.begin(), all_.end(), [](const Stall& a, const Stall& b) { return a.begin_ns < b.begin_ns; });
+}
+
+double StallProbe::steal_share(int cpu) const {
+  for (const PerCpu& p : per_cpu_) {
+    if (p.cpu != cpu) continue;
+    if (!stopped_ || !p.ticks_read || p.ticks1 < p.ticks0) return -1.0;
+    if (p.ticks1 == p.ticks0) return 0.0;  // shorter than a tick: none seen
+    return static_cast<double>(p.steal1 - p.steal0) / static_cast<double>(p.ticks1 - p.ticks0);
+  }
+  return -1.0;
+}
+
+double StallProbe::stall_share(int cpu) const {
+  if (!stopped_ || stopped_ns_ <= started_ns_) return -1.0;
+  for (const PerCpu& p : per_cpu_) {
+    if (p.cpu != cpu) continue;
+    std::int64_t total = 0;
+    for (const Stall& s : p.stalls) total += s.end_ns - s.begin_ns;
+    return static_cast<double>(total) / static_cast<double>(stopped_ns_ - started_ns_);
+  }
+  return -1.0;
 }
 
 std::string StallProbe::summary() const {
@@ -177,6 +225,10 @@ std::string StallProbe::summary() const {
                   out.empty() ? "" : "; ", p.cpu, p.stalls.size(), static_cast<double>(threshold_ns_) * 1e-6,
                   static_cast<double>(total) * 1e-6, static_cast<double>(longest) * 1e-6);
     out += buf;
+    if (const double steal = steal_share(p.cpu); steal >= 0) {
+      std::snprintf(buf, sizeof buf, ", steal %.1f %%", 100.0 * steal);
+      out += buf;
+    }
   }
   for (std::size_t i = 0; i < watch_.size(); ++i) {
     std::size_t n = 0;

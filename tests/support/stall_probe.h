@@ -131,8 +131,19 @@ class StallProbe {
   std::uint64_t wakeups() const { return wakeups_; }
   /// The latest wake-up past its deadline, on any CPU (ns).
   std::int64_t max_late_ns() const { return max_late_ns_; }
-  /// "N stalls over T ms on cpu0 ..., longest L ms; kdamond.0 ran N
-  /// times, T ms in all" for a test's output.
+  /// The share of `cpu`'s time the hypervisor gave to others while the
+  /// probe ran (its steal time in /proc/stat, over all of that CPU's time
+  /// there, in 10 ms ticks: 0 for a probe shorter than a tick); -1 if not
+  /// probed or not readable. After stop().
+  /// Nothing a process of ours does adds to it: the one measure of the
+  /// platform that the load under test cannot move.
+  double steal_share(int cpu) const;
+  /// The share of the probe's time that `cpu` spent in stalls (their
+  /// total length over the time from the start to stop()); -1 if not
+  /// probed. After stop().
+  double stall_share(int cpu) const;
+  /// "N stalls over T ms on cpu0 ..., longest L ms, steal S %; kdamond.0
+  /// ran N times, T ms in all" for a test's output.
   std::string summary() const;
 
  private:
@@ -142,6 +153,9 @@ class StallProbe {
     std::uint64_t wakeups = 0;
     std::int64_t max_late_ns = 0;
     std::string error;
+    // /proc/stat's steal and all ticks of this CPU at the start and at stop().
+    std::uint64_t steal0 = 0, ticks0 = 0, steal1 = 0, ticks1 = 0;
+    bool ticks_read = false;
     std::atomic<int> started{0};  // 1 running, 2 refused (error says why)
     std::thread thread;
   };
@@ -154,6 +168,7 @@ class StallProbe {
   std::vector<std::int64_t> last_cpu_;    // each one's CPU time at the last wake-up
   std::vector<std::ptrdiff_t> open_run_;  // each one's run going on at the last wake-up, or -1
   std::int64_t last_wake_ns_ = 0;
+  std::int64_t started_ns_ = 0, stopped_ns_ = 0;
   std::vector<Run> runs_;                 // reserved before the threads start
   std::atomic<bool> stop_{false};
   std::vector<PerCpu> per_cpu_;

@@ -27,6 +27,7 @@ std::int64_t now_ns() {
 }
 
 TEST(StallProbe, ReportsACpuHeldFromItAsAStallCoveringThatTime) {
+  const std::int64_t before_probe = now_ns();
   StallProbe probe({0}, 250us, 1000us);
   std::int64_t begin = 0, end = 0;
   std::thread hog([&] {
@@ -56,6 +57,25 @@ TEST(StallProbe, ReportsACpuHeldFromItAsAStallCoveringThatTime) {
   EXPECT_GT(probe.wakeups(), 10u);
   EXPECT_GE(probe.max_late_ns(), 4'500'000);
   EXPECT_EQ(StallProbe::first_overlapping(probe.stalls(), end + 2'000'000'000LL, end + 3'000'000'000LL), nullptr);
+  // That stall is in the share of the probe's time spent in stalls, and
+  // the probe's time is within the test's.
+  const double held = static_cast<double>(s->end_ns - s->begin_ns);
+  const double share = probe.stall_share(0);
+  EXPECT_GE(share, held / static_cast<double>(now_ns() - before_probe)) << probe.summary();
+  EXPECT_LE(share, 1.0);
+  EXPECT_EQ(probe.stall_share(1), -1.0) << "cpu1 was not probed";
+  // The hypervisor's steal is a share too (0 on bare metal).
+  EXPECT_GE(probe.steal_share(0), 0.0) << "/proc/stat has no cpu0 line";
+  EXPECT_LE(probe.steal_share(0), 1.0);
+  EXPECT_EQ(probe.steal_share(1), -1.0);
+}
+
+TEST(StallProbe, SharesAreUnknownBeforeStop) {
+  StallProbe probe({0});
+  EXPECT_EQ(probe.stall_share(0), -1.0);
+  EXPECT_EQ(probe.steal_share(0), -1.0);
+  probe.stop();
+  EXPECT_GE(probe.stall_share(0), 0.0);
 }
 
 TEST(StallProbe, RejectsANonsensePeriod) {
