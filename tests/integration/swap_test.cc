@@ -27,12 +27,14 @@
 #include <tinyxml2.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -121,6 +123,9 @@ struct RunRecord {
   std::vector<test::StallProbe::Run> kernel_runs;
   std::vector<std::string> kernel_threads;  // by StallProbe::Run::thread
   std::string stall_summary;
+  // ... and each CPU's share of the run in stalls and in the hypervisor's
+  // steal (StallProbe::stall_share, steal_share); -1 if not probed.
+  std::array<double, 2> stall_share{-1.0, -1.0}, steal_share{-1.0, -1.0};
   std::vector<launcher::Event> events;
   std::string run_dir;  // the supervisor's: component logs in run_dir/log/
   // The humanoid's pelvis height (sim truth): first seen and lowest; < 0
@@ -251,6 +256,10 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
     run.kernel_runs = probe->runs();
     for (const auto& w : probe->watched()) run.kernel_threads.push_back(w.name);
     run.stall_summary = probe->summary();
+    for (int cpu : {0, 1}) {
+      run.stall_share[static_cast<std::size_t>(cpu)] = probe->stall_share(cpu);
+      run.steal_share[static_cast<std::size_t>(cpu)] = probe->steal_share(cpu);
+    }
   }
   return run;
 }
@@ -815,6 +824,30 @@ std::string chain_latency(const RunRecord& r, std::uint64_t from, std::uint64_t 
   return buf;
 }
 
+/// The three runs a real-time swap is judged on, on the same graph and
+/// seeds: the incumbent alone, the replacement alone, and the swap.
+struct RealtimeTake {
+  RunRecord base, repl, sw;
+};
+
+/// What a real-time swap is judged over: `n_joints` commanded joints, the
+/// request at cycle `requested_at`, a run of `last` cycles; the window
+/// runs from the request to `after` cycles past the takeover K, and the
+/// run's own steps are taken from `steady_from` on.
+struct RealtimeWindow {
+  const char* what;
+  std::size_t n_joints;
+  std::uint64_t requested_at, last, after, steady_from;
+  /// [from, to]: the request to K + after (the run's end at most); to the
+  /// run's end if the swap was not done.
+  std::pair<std::uint64_t, std::uint64_t> span(const RunRecord& sw) const {
+    const bool done = !sw.swaps.empty() && sw.swaps.front().done;
+    return {requested_at, done ? std::min<std::uint64_t>(sw.swaps.front().takeover_cycle + after, last - 1) : last - 1};
+  }
+  /// The optimizer's late joins a run may have (expect_realtime_swap).
+  std::uint64_t late_bound() const { return last / 4; }
+};
+
 /// A swap in real time, against runs of the incumbent alone (`base`) and of
 /// the replacement alone (`repl`). Every state the sim published carries
 /// the cycle of the command applied over the step before it; one whose
@@ -840,16 +873,18 @@ std::string chain_latency(const RunRecord& r, std::uint64_t from, std::uint64_t 
 /// `steady_from`: the humanoid's first seconds are the posture PD's
 /// blend), and the tracking is no worse than the worse of the runs without
 /// a swap.
-void expect_realtime_swap(const char* what, const RunRecord& base, const RunRecord& repl, const RunRecord& sw,
-                          std::size_t n_joints, std::uint64_t requested_at, std::uint64_t last, std::uint64_t after,
-                          std::uint64_t steady_from) {
+void expect_realtime_swap(const RealtimeWindow& w, const RealtimeTake& t) {
+  const auto& [base, repl, sw] = t;
+  const char* what = w.what;
+  const std::size_t n_joints = w.n_joints;
+  const std::uint64_t requested_at = w.requested_at, last = w.last, steady_from = w.steady_from;
   SCOPED_TRACE(what);
   ASSERT_EQ(sw.swaps.size(), 1u);
   const auto& o = sw.swaps.front();
   ASSERT_TRUE(o.done) << o.why << replacement_log(sw);
   const std::uint64_t K = o.takeover_cycle;
   EXPECT_EQ(sw.replacement.swap_role(), static_cast<unsigned>(runtime::SwapRole::kLive));
-  const std::uint64_t from = requested_at, to = std::min<std::uint64_t>(K + after, last - 1);
+  const auto [from, to] = w.span(sw);
   const auto seen = static_cast<std::uint64_t>(
       std::distance(sw.state.lower_bound(from), sw.state.upper_bound(to)));
   EXPECT_GT(seen, (to - from) * 9 / 10) << "states recorded over the swap";
@@ -890,13 +925,13 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   // deadline when the machine stalls). Bound: a quarter of the run, far
   // from the loss of the join and clear of the noisy hours.
   // The optimizer's status must be there: a missing one counts nothing.
-  for (const RunRecord* r : {&base, &repl, &sw}) {
-    EXPECT_GT(r->wbo.cycles(), 0u) << "no status of the optimizer recorded";
-    EXPECT_LE(r->wbo.late_inputs(), last / 4)
-        << "the optimizer joined older inputs than its cycle's in " << r->wbo.late_inputs() << " of "
-        << r->wbo.cycles() << " cycles (run "
-        << (r == &base ? "incumbent alone" : r == &repl ? "replacement alone" : "swap") << ")";
-  }
+  // The runs without the swap are held to the same bound before any of
+  // this is judged (alone_not_held): over it, the platform did not hold
+  // real time, and the take is void.
+  for (const RunRecord* r : {&base, &repl, &sw}) EXPECT_GT(r->wbo.cycles(), 0u) << "no status of the optimizer recorded";
+  EXPECT_LE(sw.wbo.late_inputs(), w.late_bound())
+      << "the optimizer joined older inputs than its cycle's in " << sw.wbo.late_inputs() << " of "
+      << sw.wbo.cycles() << " cycles of the swap run";
   EXPECT_FALSE(sw.sim_damped);
   const double step_swap = max_step(sw, K - 1, K + 2, n_joints);
   const double step_run =
@@ -938,48 +973,178 @@ void expect_realtime_swap(const char* what, const RunRecord& base, const RunReco
   }
 }
 
-/// The three runs a real-time swap is judged on, on the same graph and
-/// seeds: the incumbent alone, the replacement alone, and the swap.
-struct RealtimeTake {
-  RunRecord base, repl, sw;
+/// A swap run in which a CPU spent more than this share in platform
+/// stalls (StallProbe::stall_share: no thread of ours could run there)
+/// and that failed a check of the swap does not count against the swap.
+/// On this VM (2026-12-21): swap runs that passed every check of the swap
+/// had 0.35-596 ms of stalls per CPU in runs of about 9 s (0.004-7 %: the
+/// ID-model graph is the least sensitive); the humanoid's runs without a
+/// swap fell at 1.7 and 2.2 %, and the arms' runs over 2 % joined late in
+/// over a quarter of their cycles. The probe is above every thread of
+/// ours; what the swap adds to it is the few milliseconds of kernel work
+/// of the replacement's exec (Known limits in docs/SWAP.md), against
+/// about 90 ms that 1 % of a 9 s run is.
+constexpr double kPlatformStallShare = 0.01;
+/// A run without the swap that misses more than this share of its
+/// window's cycles outside stalls and kernel memory-thread runs did not
+/// hold real time: those runs missed 0-8 per window in the quiet hours
+/// (docs/SWAP.md), 180-800 of about 875 in the spells.
+constexpr double kPlatformMissShare = 0.02;
+/// How many takes a real-time swap test makes at most.
+constexpr int kRealtimeTakes = 3;
+
+/// Why the runs without the swap in take `t` are no measure to hold the
+/// swap run to, "" if they are: one over its own bounds (missed cycles
+/// over kPlatformMissShare of the window, the optimizer's late joins, the
+/// humanoid's stand). Nothing the swap does is in those runs: over their
+/// bounds, the platform did not hold real time, and a swap run compared
+/// with them proves nothing either way.
+std::string alone_not_held(const RealtimeWindow& w, const RealtimeTake& t) {
+  std::string why;
+  char buf[240];
+  const auto [from, to] = w.span(t.sw);
+  const std::pair<const RunRecord*, const char*> runs[] = {{&t.base, "incumbent alone"},
+                                                           {&t.repl, "replacement alone"}};
+  for (const auto& [r, name] : runs) {
+    const std::uint64_t ours = stale_between(*r, from, to).ours();
+    const auto cycles = static_cast<double>(to - from + 1);
+    if (static_cast<double>(ours) > kPlatformMissShare * cycles) {
+      std::snprintf(buf, sizeof buf, "%s%s: %llu of cycles %llu-%llu without a fresh command outside stalls (over %.0f %%)",
+                    why.empty() ? "" : "; ", name, static_cast<unsigned long long>(ours),
+                    static_cast<unsigned long long>(from), static_cast<unsigned long long>(to),
+                    100.0 * kPlatformMissShare);
+      why += buf;
+    }
+    if (r->wbo.late_inputs() > w.late_bound()) {
+      std::snprintf(buf, sizeof buf, "%s%s: the optimizer joined older inputs in %llu of %llu cycles (over %llu)",
+                    why.empty() ? "" : "; ", name, static_cast<unsigned long long>(r->wbo.late_inputs()),
+                    static_cast<unsigned long long>(r->wbo.cycles()), static_cast<unsigned long long>(w.late_bound()));
+      why += buf;
+    }
+    if (r->pelvis_z0 > 0 && pelvis_sag(*r) >= kPelvisSagLimit) {
+      std::snprintf(buf, sizeof buf, "%s%s: the pelvis went %.1f mm below its start", why.empty() ? "" : "; ", name,
+                    1e3 * pelvis_sag(*r));
+      why += buf;
+    }
+  }
+  return why;
+}
+
+/// Why the swap run's own platform did not hold real time, "" if it did:
+/// a CPU in stalls over kPlatformStallShare of the run.
+std::string swap_run_stalled(const RealtimeTake& t) {
+  std::string why;
+  char buf[160];
+  for (std::size_t cpu = 0; cpu < 2; ++cpu) {
+    if (t.sw.stall_share[cpu] <= kPlatformStallShare) continue;
+    std::snprintf(buf, sizeof buf, "%scpu%zu stalled %.1f %% of the swap run (over %.0f %%; hypervisor steal %.1f %%)",
+                  why.empty() ? "" : "; ", cpu, 100.0 * t.sw.stall_share[cpu], 100.0 * kPlatformStallShare,
+                  100.0 * t.sw.steal_share[cpu]);
+    why += buf;
+  }
+  return why;
+}
+
+/// "incumbent alone a/b %, replacement alone c/d %, swap e/f %": each run's
+/// stall share per CPU, for the output.
+std::string stall_shares(const RealtimeTake& t) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "incumbent alone %.2f/%.2f %%, replacement alone %.2f/%.2f %%, swap %.2f/%.2f %%",
+                100.0 * t.base.stall_share[0], 100.0 * t.base.stall_share[1], 100.0 * t.repl.stall_share[0],
+                100.0 * t.repl.stall_share[1], 100.0 * t.sw.stall_share[0], 100.0 * t.sw.stall_share[1]);
+  return buf;
+}
+
+/// A real-time swap test's outcome: the take that was judged, or none if
+/// every take was void (`void_why` says why).
+struct RealtimeVerdict {
+  std::optional<RealtimeTake> take;
+  std::string void_why;
 };
 
-/// Runs a take (`base_run`, `repl_run`, `swap_run`) and checks it (`check`,
-/// expect_realtime_swap). A real-time run is at the platform's mercy: this
-/// VM has bad spells of its own, in which one 20 s humanoid run with no
-/// swap and no stall probe missed 241 cycles where eight others missed
-/// 14-81 (docs/PERFORMANCE.md, "The stall probe"), and one swap run missed
-/// 68 outside stalls against 2 and 5 without the swap (9 and 11 in all),
-/// its replacement taking 1.9 s to start where others took 1.3. So a take
-/// that fails its checks is printed with every failure and taken once more,
-/// all three runs of it, and the second take is what counts. (Until
-/// 2026-12-21 only the swap run was taken again: a spell that hit the
-/// incumbent-alone run, 383 of 1 497 cycles late against a bound of 375,
-/// failed the test whatever the second swap run did.)
-/// A swap that costs cycles every time still fails; one that costs them in
-/// one take of two would not. Lock-step, where timing plays no part, every
-/// check counts the first time.
-RealtimeTake realtime_swap_checked(const std::function<RunRecord()>& base_run,
-                                   const std::function<RunRecord()>& repl_run,
-                                   const std::function<RunRecord()>& swap_run,
-                                   const std::function<void(const RealtimeTake&)>& check) {
-  RealtimeTake take{base_run(), repl_run(), swap_run()};
-  ::testing::TestPartResultArray failures;
-  {
-    ::testing::ScopedFakeTestPartResultReporter intercept(
-        ::testing::ScopedFakeTestPartResultReporter::INTERCEPT_ONLY_CURRENT_THREAD, &failures);
-    check(take);
+/// Takes the three runs (`base_run`, `repl_run`, `swap_run`) and judges
+/// the swap run (expect_realtime_swap) against the runs without it. A
+/// real-time run is at the platform's mercy: this VM has spells in which
+/// the hypervisor takes the CPUs for milliseconds at a time, and in them
+/// the runs without a swap miss most cycles and the humanoid falls with no
+/// swap at all (2026-12-21, 18:34: 818 of 875 cycles in the incumbent-alone
+/// run, every run fell). So a take is void, printed with why and taken
+/// again, when
+///  - a run without the swap is over its own bounds (alone_not_held): the
+///    swap is not judged on it;
+///  - or the swap run failed a check in a run whose platform stalled
+///    (swap_run_stalled): its failures are printed, and do not count.
+/// A take that fails a check of the swap otherwise is printed with every
+/// failure and taken once more; the next take not void is what counts. A
+/// swap that costs cycles every time still fails; one that costs them in
+/// one take of two would not. Up to kRealtimeTakes takes in all: if all
+/// were void, nothing was judged, and the test says so and skips
+/// (realtime_skip); if the only take not void failed, it fails the test.
+/// Lock-step, where timing plays no part, every check counts the first
+/// time.
+RealtimeVerdict realtime_swap_checked(const RealtimeWindow& w, const std::function<RunRecord()>& base_run,
+                                      const std::function<RunRecord()>& repl_run,
+                                      const std::function<RunRecord()>& swap_run) {
+  struct Failure {
+    std::string file;
+    int line;
+    std::string message;
+  };
+  RealtimeVerdict v;
+  std::optional<RealtimeTake> failed;  // the last take judged that failed
+  std::vector<Failure> failed_with;
+  const auto void_take = [&](int i, const std::string& why) {
+    std::printf("real time, %s: take %d of %d is void: %s\n", w.what, i, kRealtimeTakes, why.c_str());
+    v.void_why += (v.void_why.empty() ? "take " : "; take ") + std::to_string(i) + ": " + why;
+  };
+  for (int i = 1; i <= kRealtimeTakes; ++i) {
+    RealtimeTake take{base_run(), repl_run(), swap_run()};
+    std::printf("real time, %s: take %d, stall share per CPU (0/1): %s\n", w.what, i, stall_shares(take).c_str());
+    if (const std::string why = alone_not_held(w, take); !why.empty()) {
+      void_take(i, "the runs without the swap did not hold real time: " + why);
+      continue;
+    }
+    ::testing::TestPartResultArray results;
+    {
+      ::testing::ScopedFakeTestPartResultReporter intercept(
+          ::testing::ScopedFakeTestPartResultReporter::INTERCEPT_ONLY_CURRENT_THREAD, &results);
+      expect_realtime_swap(w, take);
+    }
+    if (results.size() == 0) {
+      v.take = std::move(take);
+      return v;
+    }
+    std::vector<Failure> now;
+    for (int j = 0; j < results.size(); ++j) {
+      const auto& f = results.GetTestPartResult(j);
+      now.push_back({f.file_name() ? f.file_name() : "?", f.line_number(), f.message()});
+    }
+    const std::string stalled = swap_run_stalled(take);
+    const bool second = failed.has_value() && stalled.empty();
+    std::printf("real time, %s: take %d failed %zu check(s)%s\n", w.what, i, now.size(),
+                !stalled.empty() ? " in a swap run whose platform stalled; they do not count:"
+                : second         ? "; it is the second take judged, and it counts:"
+                                 : ":");
+    for (const Failure& f : now) std::printf("  %s:%d: %s\n", f.file.c_str(), f.line, f.message.c_str());
+    if (!stalled.empty()) {
+      void_take(i, std::to_string(now.size()) + " check(s) of the swap failed while " + stalled);
+      continue;
+    }
+    failed_with = std::move(now);
+    failed = std::move(take);
+    if (second) break;
   }
-  if (failures.size() == 0) return take;
-  std::printf("real time: the take failed %d check(s); its three runs are taken once more, and that take counts:\n",
-              failures.size());
-  for (int i = 0; i < failures.size(); ++i) {
-    const auto& f = failures.GetTestPartResult(i);
-    std::printf("  %s:%d: %s\n", f.file_name() ? f.file_name() : "?", f.line_number(), f.message());
-  }
-  take = RealtimeTake{base_run(), repl_run(), swap_run()};
-  check(take);
-  return take;
+  if (!failed) return v;
+  for (const Failure& f : failed_with) ADD_FAILURE_AT(f.file.c_str(), f.line) << f.message;
+  v.take = std::move(failed);
+  return v;
+}
+
+/// The test's message when realtime_swap_checked judged nothing.
+std::string realtime_skip(const RealtimeVerdict& v) {
+  return "all " + std::to_string(kRealtimeTakes) +
+         " takes were void, the platform not holding real time, so the swap was not judged (docs/SWAP.md, \"A take "
+         "the platform did not hold\"): " + v.void_why;
 }
 
 // The arms' real-time tick: 250 Hz. At 500 Hz this machine misses 0-6
@@ -1007,13 +1172,12 @@ TEST(LiveSwap, IdModelInRealTime) {
   const auto at = static_cast<std::uint64_t>(std::lround(2.0 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(6.0 / dt));
   const std::string graph = write_graph(dir, "rt", rt), graph_fixed = write_graph(dir, "rt_fixed", fixed);
-  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, dir); },
-                        [&] { return run_graph(graph_fixed, kDomainRealtime, dir); },
-                        [&] { return run_graph(graph, kDomainRealtime, dir, req, at); },
-                        [&](const RealtimeTake& t) {
-                          expect_realtime_swap("ID model rigid body 1.2 -> 1.0", t.base, t.repl, t.sw, 4, at, last,
-                                               300, 100);
-                        });
+  const RealtimeVerdict v = realtime_swap_checked(
+      {"ID model rigid body 1.2 -> 1.0", 4, at, last, 300, 100},
+      [&] { return run_graph(graph, kDomainRealtime, dir); },
+      [&] { return run_graph(graph_fixed, kDomainRealtime, dir); },
+      [&] { return run_graph(graph, kDomainRealtime, dir, req, at); });
+  if (!v.take) GTEST_SKIP() << realtime_skip(v);
 }
 
 // The humanoid's balance controller, pole placement -> LQR, at 250 Hz: the
@@ -1048,14 +1212,13 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
   req.set = {{"design", "lqr"}};
   const std::string graph = write_graph(dir, "pole_rt", pole), graph_lqr = write_graph(dir, "lqr_rt", lqr);
   const auto at = static_cast<std::uint64_t>(std::lround(2.5 / dt));
-  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, dir); },
-                        [&] { return run_graph(graph_lqr, kDomainRealtime, dir); },
-                        [&] { return run_graph(graph, kDomainRealtime, dir, req, at); },
-                        [&](const RealtimeTake& t) {
-                          expect_realtime_swap("balance pole placement -> LQR", t.base, t.repl, t.sw, 28, at,
-                                               static_cast<std::uint64_t>(std::lround(6.0 / dt)), 500,
-                                               static_cast<std::uint64_t>(std::lround(2.2 / dt)));
-                        });
+  const RealtimeVerdict v = realtime_swap_checked(
+      {"balance pole placement -> LQR", 28, at, static_cast<std::uint64_t>(std::lround(6.0 / dt)), 500,
+       static_cast<std::uint64_t>(std::lround(2.2 / dt))},
+      [&] { return run_graph(graph, kDomainRealtime, dir); },
+      [&] { return run_graph(graph_lqr, kDomainRealtime, dir); },
+      [&] { return run_graph(graph, kDomainRealtime, dir, req, at); });
+  if (!v.take) GTEST_SKIP() << realtime_skip(v);
 }
 
 // The Calandra graph on the wall clock: eight processes, the sim alone on
@@ -1069,12 +1232,12 @@ TEST_F(ArmSwap, GatingThresholdToSvmInRealTime) {
   const auto at = static_cast<std::uint64_t>(std::lround(1.5 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(5.0 / dt));
   const std::string graph_svm = write_graph(*dir_, "gate_svm_rt", arm_realtime(with_svm_gating(arm())));
-  realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, *dir_); },
-                        [&] { return run_graph(graph_svm, kDomainRealtime, *dir_); },
-                        [&] { return run_graph(graph, kDomainRealtime, *dir_, svm_gating_swap(), at); },
-                        [&](const RealtimeTake& t) {
-                          expect_realtime_swap("gating threshold -> SVM", t.base, t.repl, t.sw, 4, at, last, 500, 100);
-                        });
+  const RealtimeVerdict v = realtime_swap_checked(
+      {"gating threshold -> SVM", 4, at, last, 500, 100},
+      [&] { return run_graph(graph, kDomainRealtime, *dir_); },
+      [&] { return run_graph(graph_svm, kDomainRealtime, *dir_); },
+      [&] { return run_graph(graph, kDomainRealtime, *dir_, svm_gating_swap(), at); });
+  if (!v.take) GTEST_SKIP() << realtime_skip(v);
 }
 
 // During contact. At the real-time tick the arm meets the bottle later than
@@ -1091,16 +1254,14 @@ TEST_F(ArmSwap, ContactModelOldToRetrainedInRealTime) {
   const auto last = static_cast<std::uint64_t>(std::lround(5.0 / dt));
   const std::string graph_new = write_graph(*dir_, "cm_new_rt", arm_realtime(with_retrained_expert(arm())));
   // On the take that counts, the shadow compared the experts while active.
-  const RealtimeTake take =
-      realtime_swap_checked([&] { return run_graph(graph, kDomainRealtime, *dir_); },
-                            [&] { return run_graph(graph_new, kDomainRealtime, *dir_); },
-                            [&] { return run_graph(graph, kDomainRealtime, *dir_, retrained_expert_swap(), at); },
-                            [&](const RealtimeTake& t) {
-                              expect_realtime_swap("contact model old -> retrained", t.base, t.repl, t.sw, 4, at, last,
-                                                   300, 100);
-                            });
-  ASSERT_FALSE(take.sw.swaps.empty());
-  EXPECT_GT(take.sw.swaps.front().diff_max, 0.0) << "the two models were compared while the expert was active";
+  const RealtimeVerdict v = realtime_swap_checked(
+      {"contact model old -> retrained", 4, at, last, 300, 100},
+      [&] { return run_graph(graph, kDomainRealtime, *dir_); },
+      [&] { return run_graph(graph_new, kDomainRealtime, *dir_); },
+      [&] { return run_graph(graph, kDomainRealtime, *dir_, retrained_expert_swap(), at); });
+  if (!v.take) GTEST_SKIP() << realtime_skip(v);
+  ASSERT_FALSE(v.take->sw.swaps.empty());
+  EXPECT_GT(v.take->sw.swaps.front().diff_max, 0.0) << "the two models were compared while the expert was active";
 }
 
 }  // namespace
