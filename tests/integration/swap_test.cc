@@ -1006,14 +1006,14 @@ std::string alone_not_held(const RealtimeWindow& w, const RealtimeTake& t) {
   const std::pair<const RunRecord*, const char*> runs[] = {{&t.base, "incumbent alone"},
                                                            {&t.repl, "replacement alone"}};
   for (const auto& [r, name] : runs) {
-    const std::uint64_t ours = stale_between(*r, from, to).ours();
+    const Stale stale = stale_between(*r, from, to);
     const auto cycles = static_cast<double>(to - from + 1);
-    if (static_cast<double>(ours) > kPlatformMissShare * cycles) {
-      std::snprintf(buf, sizeof buf, "%s%s: %llu of cycles %llu-%llu without a fresh command outside stalls (over %.0f %%)",
-                    why.empty() ? "" : "; ", name, static_cast<unsigned long long>(ours),
+    if (static_cast<double>(stale.ours()) > kPlatformMissShare * cycles) {
+      std::snprintf(buf, sizeof buf, "%s%s: %llu of cycles %llu-%llu without a fresh command outside stalls (over %.0f %%), at",
+                    why.empty() ? "" : "; ", name, static_cast<unsigned long long>(stale.ours()),
                     static_cast<unsigned long long>(from), static_cast<unsigned long long>(to),
                     100.0 * kPlatformMissShare);
-      why += buf;
+      why += buf + stale.at;
     }
     if (r->wbo.late_inputs() > w.late_bound()) {
       std::snprintf(buf, sizeof buf, "%s%s: the optimizer joined older inputs in %llu of %llu cycles (over %llu)",
