@@ -464,9 +464,16 @@ TEST(LiveSwap, ReplacementOverToleranceBeforeTheDecideCycleAborts) {
   // m of COP: about twice the largest difference seen in warm-ups (0.4-1.0 mm);
   // the push drives it to 2.7 mm.
   req.tolerance = 0.0018;
-  // K far ahead (10 s of cycles at the loop's rate, 350-600 Hz in
-  // lock-step; D half way): the push falls between the warm-up's end and D.
-  req.margin_s = 10.0;
+  // K far ahead, D half way: the push (cycle 2500) must fall between the
+  // warm-up's end and D. The margin is wall time at the loop's measured
+  // rate, which in lock-step is the machine's: 350-600 Hz, but 165.8 Hz
+  // in a clean-clone CI run on a loaded machine (2026-12-21), where 10 s
+  // put D at cycle 2351, before the push, and the swap went through. 40 s
+  // puts D past the push from 55 Hz up (the order goes out near cycle
+  // 1500); K past the run's end is never reached, as the abort comes at
+  // the push, 1 000 cycles after the order: 18 s at 55 Hz, within the
+  // supervisor's 30 s for a takeover.
+  req.margin_s = 40.0;
   const RunRecord sw = run_graph(write_graph(dir, "abort", base), kDomainHumanoid, dir, req, 1250);  // 2.5 s
   ASSERT_EQ(sw.swaps.size(), 1u);
   const auto& o = sw.swaps.front();
