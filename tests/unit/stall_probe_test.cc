@@ -54,7 +54,12 @@ TEST(StallProbe, ReportsACpuHeldFromItAsAStallCoveringThatTime) {
   EXPECT_LE(s->begin_ns, begin + 250'000);
   EXPECT_GE(s->end_ns, end);
   EXPECT_GE(s->end_ns - s->begin_ns, 4'500'000) << probe.summary();
-  EXPECT_GT(probe.wakeups(), 10u);
+  // It woke before the hold and after it. Not how often: every 250 us
+  // over the 5 ms after the hold would be about 20, but the hypervisor
+  // can take most of that time (7 wake-ups in all in a clean-clone CI run
+  // on a loaded machine, 2026-12-21), and a count of wake-ups is a timed
+  // assertion.
+  EXPECT_GE(probe.wakeups(), 2u);
   EXPECT_GE(probe.max_late_ns(), 4'500'000);
   EXPECT_EQ(StallProbe::first_overlapping(probe.stalls(), end + 2'000'000'000LL, end + 3'000'000'000LL), nullptr);
   // That stall is in the share of the probe's time spent in stalls, and
