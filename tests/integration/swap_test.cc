@@ -1147,6 +1147,17 @@ RealtimeVerdict realtime_swap_checked(const RealtimeWindow& w, const std::functi
   return v;
 }
 
+/// The same, for the usual take: `graph` alone (the incumbent), `graph_repl`
+/// alone (the replacement), and `graph` with `req` at the window's request
+/// cycle, each in real time under `dir`.
+RealtimeVerdict realtime_swap_checked(const RealtimeWindow& w, const std::string& graph, const std::string& graph_repl,
+                                      const test::TempDir& dir, const launcher::SwapRequest& req) {
+  return realtime_swap_checked(
+      w, [&] { return run_graph(graph, kDomainRealtime, dir); },
+      [&] { return run_graph(graph_repl, kDomainRealtime, dir); },
+      [&] { return run_graph(graph, kDomainRealtime, dir, req, w.requested_at); });
+}
+
 /// The test's message when realtime_swap_checked judged nothing.
 std::string realtime_skip(const RealtimeVerdict& v) {
   return "all " + std::to_string(kRealtimeTakes) +
@@ -1180,10 +1191,7 @@ TEST(LiveSwap, IdModelInRealTime) {
   const auto last = static_cast<std::uint64_t>(std::lround(6.0 / dt));
   const std::string graph = write_graph(dir, "rt", rt), graph_fixed = write_graph(dir, "rt_fixed", fixed);
   const RealtimeVerdict v = realtime_swap_checked(
-      {"ID model rigid body 1.2 -> 1.0", 4, at, last, 300, 100},
-      [&] { return run_graph(graph, kDomainRealtime, dir); },
-      [&] { return run_graph(graph_fixed, kDomainRealtime, dir); },
-      [&] { return run_graph(graph, kDomainRealtime, dir, req, at); });
+      {"ID model rigid body 1.2 -> 1.0", 4, at, last, 300, 100}, graph, graph_fixed, dir, req);
   if (!v.take) GTEST_SKIP() << realtime_skip(v);
 }
 
@@ -1222,9 +1230,7 @@ TEST(LiveSwap, BalancePolePlacementToLqrInRealTime) {
   const RealtimeVerdict v = realtime_swap_checked(
       {"balance pole placement -> LQR", 28, at, static_cast<std::uint64_t>(std::lround(6.0 / dt)), 500,
        static_cast<std::uint64_t>(std::lround(2.2 / dt))},
-      [&] { return run_graph(graph, kDomainRealtime, dir); },
-      [&] { return run_graph(graph_lqr, kDomainRealtime, dir); },
-      [&] { return run_graph(graph, kDomainRealtime, dir, req, at); });
+      graph, graph_lqr, dir, req);
   if (!v.take) GTEST_SKIP() << realtime_skip(v);
 }
 
@@ -1239,11 +1245,8 @@ TEST_F(ArmSwap, GatingThresholdToSvmInRealTime) {
   const auto at = static_cast<std::uint64_t>(std::lround(1.5 / dt));
   const auto last = static_cast<std::uint64_t>(std::lround(5.0 / dt));
   const std::string graph_svm = write_graph(*dir_, "gate_svm_rt", arm_realtime(with_svm_gating(arm())));
-  const RealtimeVerdict v = realtime_swap_checked(
-      {"gating threshold -> SVM", 4, at, last, 500, 100},
-      [&] { return run_graph(graph, kDomainRealtime, *dir_); },
-      [&] { return run_graph(graph_svm, kDomainRealtime, *dir_); },
-      [&] { return run_graph(graph, kDomainRealtime, *dir_, svm_gating_swap(), at); });
+  const RealtimeVerdict v = realtime_swap_checked({"gating threshold -> SVM", 4, at, last, 500, 100}, graph,
+                                                  graph_svm, *dir_, svm_gating_swap());
   if (!v.take) GTEST_SKIP() << realtime_skip(v);
 }
 
@@ -1262,10 +1265,7 @@ TEST_F(ArmSwap, ContactModelOldToRetrainedInRealTime) {
   const std::string graph_new = write_graph(*dir_, "cm_new_rt", arm_realtime(with_retrained_expert(arm())));
   // On the take that counts, the shadow compared the experts while active.
   const RealtimeVerdict v = realtime_swap_checked(
-      {"contact model old -> retrained", 4, at, last, 300, 100},
-      [&] { return run_graph(graph, kDomainRealtime, *dir_); },
-      [&] { return run_graph(graph_new, kDomainRealtime, *dir_); },
-      [&] { return run_graph(graph, kDomainRealtime, *dir_, retrained_expert_swap(), at); });
+      {"contact model old -> retrained", 4, at, last, 300, 100}, graph, graph_new, *dir_, retrained_expert_swap());
   if (!v.take) GTEST_SKIP() << realtime_skip(v);
   ASSERT_FALSE(v.take->sw.swaps.empty());
   EXPECT_GT(v.take->sw.swaps.front().diff_max, 0.0) << "the two models were compared while the expert was active";

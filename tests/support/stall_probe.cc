@@ -201,13 +201,17 @@ double StallProbe::steal_share(int cpu) const {
   return -1.0;
 }
 
+std::int64_t StallProbe::stalled_ns(const PerCpu& p) {
+  std::int64_t total = 0;
+  for (const Stall& s : p.stalls) total += s.end_ns - s.begin_ns;
+  return total;
+}
+
 double StallProbe::stall_share(int cpu) const {
   if (!stopped_ || stopped_ns_ <= started_ns_) return -1.0;
   for (const PerCpu& p : per_cpu_) {
     if (p.cpu != cpu) continue;
-    std::int64_t total = 0;
-    for (const Stall& s : p.stalls) total += s.end_ns - s.begin_ns;
-    return static_cast<double>(total) / static_cast<double>(stopped_ns_ - started_ns_);
+    return static_cast<double>(stalled_ns(p)) / static_cast<double>(stopped_ns_ - started_ns_);
   }
   return -1.0;
 }
@@ -216,11 +220,9 @@ std::string StallProbe::summary() const {
   std::string out;
   char buf[160];
   for (const PerCpu& p : per_cpu_) {
-    std::int64_t total = 0, longest = 0;
-    for (const Stall& s : p.stalls) {
-      total += s.end_ns - s.begin_ns;
-      longest = std::max(longest, s.end_ns - s.begin_ns);
-    }
+    const std::int64_t total = stalled_ns(p);
+    std::int64_t longest = 0;
+    for (const Stall& s : p.stalls) longest = std::max(longest, s.end_ns - s.begin_ns);
     std::snprintf(buf, sizeof buf, "%scpu%d: %zu stalls over %.2f ms, %.2f ms in all, longest %.2f ms",
                   out.empty() ? "" : "; ", p.cpu, p.stalls.size(), static_cast<double>(threshold_ns_) * 1e-6,
                   static_cast<double>(total) * 1e-6, static_cast<double>(longest) * 1e-6);

@@ -160,6 +160,7 @@ class StallProbe {
     std::thread thread;
   };
   void run(PerCpu& p, bool reads_watched);
+  static std::int64_t stalled_ns(const PerCpu& p);  // its stalls' total length
   void read_watched(std::int64_t now);
 
   std::int64_t period_ns_, threshold_ns_;
