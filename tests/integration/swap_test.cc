@@ -984,13 +984,12 @@ void expect_realtime_swap(const RealtimeWindow& w, const RealtimeTake& t) {
 /// stalls (StallProbe::stall_share: no thread of ours could run there)
 /// and that failed a check of the swap does not count against the swap.
 /// On this VM (2026-12-21): swap runs that passed every check of the swap
-/// had 0.35-596 ms of stalls per CPU in runs of about 9 s (0.004-7 %: the
-/// ID-model graph is the least sensitive); the humanoid's runs without a
-/// swap fell at 1.7 and 2.2 %, and the arms' runs over 2 % joined late in
-/// over a quarter of their cycles. The probe is above every thread of
-/// ours; what the swap adds to it is the few milliseconds of kernel work
-/// of the replacement's exec (Known limits in docs/SWAP.md), against
-/// about 90 ms that 1 % of a 9 s run is.
+/// had 0.02-3.87 % per CPU (five swap runs: two clean-clone CI logs, one
+/// test run); the humanoid's runs without a swap fell at 1.7 and 2.2 %.
+/// The probe is above every thread of ours; what the swap adds to it is the few
+/// milliseconds of kernel work of the replacement's exec (Known limits in
+/// docs/SWAP.md), against the tens of milliseconds that 1 % of a run of
+/// several seconds is.
 constexpr double kPlatformStallShare = 0.01;
 /// A run without the swap that misses more than this share of its
 /// window's cycles outside stalls and kernel memory-thread runs did not
