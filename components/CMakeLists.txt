@@ -8,6 +8,7 @@ endfunction()
 
 # -- runtime ------------------------------------------------------------------
 add_library(skinwbc_runtime STATIC
+  runtime/cpu_latency.cc
   runtime/dds.cc
   runtime/memory_lock.cc
   runtime/node.cc

@@ -18,6 +18,7 @@ endfunction()
 
 skinwbc_unit_test(params_test skinwbc_runtime)
 skinwbc_unit_test(memory_lock_test skinwbc_runtime)
+skinwbc_unit_test(cpu_latency_test skinwbc_runtime)
 skinwbc_unit_test(stats_test skinwbc_runtime)
 skinwbc_unit_test(idl_layout_test skinwbc_runtime)
 skinwbc_unit_test(trajectory_test skinwbc_trajectory)

@@ -110,6 +110,7 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   status_period_s_ = params_->get_double("status_period", 0.1, 0.001, 10.0);
   match_timeout_s_ = params_->get_double("match_timeout", 30.0, 0.1, 3600.0);
   const int rt_priority = static_cast<int>(params_->get_int("rt_priority", 0, 0, 98));
+  cpu_latency_us_ = static_cast<int>(params_->get_int("cpu_latency_us", 0, -1, 1000000));
   const std::string cpus = params_->get_string("cpus", "any");
   if (cpus != "any") {
     // Before the participant exists, so every DDS thread inherits it.
@@ -253,11 +254,21 @@ void Node::set_state(LifecycleState s) {
       std::fprintf(stderr, "skinwbc '%s': warning: SCHED_RR %d refused (%s); running with normal scheduling\n",
                    name_.c_str(), prio, std::strerror(errno));
     }
+    if (cpu_latency_us_ >= 0) {
+      // Idle CPUs that halt wake late, in a VM by hundreds of microseconds
+      // now and then (cpu_latency.h); held until the node shuts down.
+      cpu_latency_ = CpuLatencyRequest(cpu_latency_us_);
+      if (!cpu_latency_.held()) {
+        std::fprintf(stderr, "skinwbc '%s': warning: CPU latency request of %d us refused (%s); idle CPUs may wake "
+                     "late\n", name_.c_str(), cpu_latency_us_, std::strerror(cpu_latency_.error()));
+      }
+    }
   } else if (realtime_ && (s == LifecycleState::kShutdown || s == LifecycleState::kError)) {
     // Shutting down (a retired incumbent, a stopped graph) at normal
     // priority: tearing DDS down takes no CPU from a loop still running.
     realtime_ = false;
     schedule_all_threads(SCHED_OTHER, 0);
+    cpu_latency_.release();
   }
   publish_status();
 }

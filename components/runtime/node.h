@@ -30,6 +30,11 @@
 ///                       instead (set_background). Refused by the OS: a
 ///                       warning, not an error (the loop still runs, with
 ///                       more jitter).                                 (0)
+///   cpu_latency_us  us  with rt_priority: the CPU wake-up latency the node
+///                       accepts while it is active, a PM QoS request
+///                       (components/runtime/cpu_latency.h); 0 keeps
+///                       idle CPUs polling instead of halting. -1 makes
+///                       no request. Refused by the OS: a warning.   (0)
 ///   cpus            -   CPUs the process (DDS threads included) may run on,
 ///                       e.g. "1" or "0,1"                          ("any")
 
@@ -43,6 +48,7 @@
 #include <vector>
 
 #include "components/runtime/async_writer.h"
+#include "components/runtime/cpu_latency.h"
 #include "components/runtime/dds.h"
 #include "components/runtime/params.h"
 #include "components/runtime/stats.h"
@@ -195,6 +201,8 @@ class Node {
   LifecycleState state_ = LifecycleState::kConfiguring;
   int rt_priority_ = 0;
   bool realtime_ = false;  // SCHED_RR: from activation until it shuts down
+  int cpu_latency_us_ = 0;   // -1: no request
+  CpuLatencyRequest cpu_latency_;  // held while realtime_
   bool background_ = false;  // set_background()
   int task_fd_ = -1;         // /proc/self/task, opened at the first use
   alignas(8) std::array<char, 4096> task_buf_{};  // its entries (getdents64, struct dirent64)

@@ -219,14 +219,19 @@ int bench_failover() {
   return 0;
 }
 
-int bench_realtime(double duration, int probe_us) {
+int bench_realtime(double duration, int probe_us, int cpu_latency_us) {
   // The ID-model graph on the wall clock at 1 kHz, pinned as
   // deploy/arm_pd_realtime.xml pins it: the sim alone on CPU 0 at priority 60,
   // the rest on CPU 1. In the middle, the ID model is swapped live for one
   // with the robot's true masses (mass_scale 1.2 -> 1.0: the CAD corrected).
   launcher::SupervisorOptions so;
   // dt: the graph's own 1 ms.
-  so.graph_path = edited("arm_pd_id.xml", test::realtime_edits(0.001, duration, test::kIdModelRealtime), "realtime");
+  auto edits = test::realtime_edits(0.001, duration, test::kIdModelRealtime);
+  // Each node's CPU-latency request (components/runtime/cpu_latency.h):
+  // -1 lets the idle CPUs halt, as before the nodes made one.
+  edits.push_back({"sim", "cpu_latency_us", std::to_string(cpu_latency_us)});
+  for (const auto& p : test::kIdModelRealtime) edits.push_back({p.component, "cpu_latency_us", std::to_string(cpu_latency_us)});
+  so.graph_path = edited("arm_pd_id.xml", edits, "realtime");
   so.domain = g_domain;
   // The platform's own stalls over the same run: the misses they explain
   // are the machine's (tests/support/stall_probe.h). --probe-us 0 runs
@@ -277,7 +282,8 @@ int bench_realtime(double duration, int probe_us) {
   }
   const auto* sim = sup.runner().status("sim");
   const auto& o = sup.swaps().back();
-  std::printf("real time, 1 kHz, %.0f s, arm PD+ID, ID model swapped live at %.0f s:\n", duration, duration / 2);
+  std::printf("real time, 1 kHz, %.0f s, arm PD+ID, ID model swapped live at %.0f s, CPU latency request %s:\n",
+              duration, duration / 2, cpu_latency_us < 0 ? "none" : (std::to_string(cpu_latency_us) + " us").c_str());
   std::printf("  swap: %s, takeover at cycle %llu, %.2f s from the request, shadow max diff %.3g N m\n",
               o.done ? "done" : ("FAILED " + o.why).c_str(), static_cast<unsigned long long>(o.takeover_cycle), o.seconds,
               o.diff_max);
@@ -397,6 +403,11 @@ int main(int argc, char** argv) {
   rt->add_option("--probe-us", probe_us,
                  "stall probe period, us (0: no probe; each wake-up costs the loop's CPUs about 12 us here)")
       ->check(CLI::Range(0, 100000));
+  int cpu_latency_us = 0;
+  rt->add_option("--cpu-latency-us", cpu_latency_us,
+                 "every node's cpu_latency_us (-1: no request, the idle CPUs halt; docs/PERFORMANCE.md)")
+      ->check(CLI::Range(-1, 1000000))
+      ->capture_default_str();
   auto* hg = app.add_subcommand("hangs", "graph-ups of the real-time Calandra graph, back to back: how many never come up");
   std::string model;
   hg->add_option("--model", model, "GP contact model for expert0 (e.g. calandra_results/models/cm_bottle.model)")
@@ -416,7 +427,7 @@ int main(int argc, char** argv) {
     if (*up) rc = bench_up(reps, up_model);
     if (*sw) rc = bench_swap(reps);
     if (*fo) rc = bench_failover();
-    if (*rt) rc = bench_realtime(duration, probe_us);
+    if (*rt) rc = bench_realtime(duration, probe_us, cpu_latency_us);
     if (*hg) rc = bench_hangs(model, hang_reps, hang_timeout, hang_run);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skinwbc_deploy_bench: %s\n", e.what());
