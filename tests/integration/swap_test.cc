@@ -831,6 +831,13 @@ std::string chain_latency(const RunRecord& r, std::uint64_t from, std::uint64_t 
   return buf;
 }
 
+/// A count the swap run may reach when the runs without it had `alone`:
+/// `alone` plus its spread, as a Poisson count, 4 standard deviations, + 2.
+double with_spread(std::uint64_t alone) {
+  const auto mean = static_cast<double>(alone);
+  return mean + 4.0 * std::sqrt(mean) + 2.0;
+}
+
 /// The three runs a real-time swap is judged on, on the same graph and
 /// seeds: the incumbent alone, the replacement alone, and the swap.
 struct RealtimeTake {
@@ -913,8 +920,7 @@ void expect_realtime_swap(const RealtimeWindow& w, const RealtimeTake& t) {
   const Stale stale = stale_between(sw, from, to);
   const Stale base_w = stale_between(base, from, to), repl_w = stale_between(repl, from, to);
   const std::uint64_t alone = std::max(base_w.ours(), repl_w.ours());
-  const double mean = static_cast<double>(alone);
-  EXPECT_LE(static_cast<double>(stale.ours()), mean + 4.0 * std::sqrt(mean) + 2.0)
+  EXPECT_LE(static_cast<double>(stale.ours()), with_spread(alone))
       << "the swap added missed cycles, at" << stale.at << " (request " << requested_at << ", takeover " << K
       << "); the runs without it missed " << alone
       << " outside platform stalls and kernel memory-thread runs in the same window (incumbent alone:"
@@ -934,11 +940,17 @@ void expect_realtime_swap(const RealtimeWindow& w, const RealtimeTake& t) {
   // The optimizer's status must be there: a missing one counts nothing.
   // The runs without the swap are held to the same bound before any of
   // this is judged (alone_not_held): over it, the platform did not hold
-  // real time, and the take is void.
+  // real time, and the take is void. Under it but close, the swap run may
+  // have as many as the worse of them plus its spread, as for the missed
+  // cycles: on a machine computing slower the chain nears the deadline
+  // with or without a swap (2026-12-21 22:33: 348 in the swap run, chain
+  // p50 1.68-1.85 ms in all three runs against a 2 ms deadline).
   for (const RunRecord* r : {&base, &repl, &sw}) EXPECT_GT(r->wbo.cycles(), 0u) << "no status of the optimizer recorded";
-  EXPECT_LE(sw.wbo.late_inputs(), w.late_bound())
+  const std::uint64_t late_alone = std::max(base.wbo.late_inputs(), repl.wbo.late_inputs());
+  EXPECT_LE(static_cast<double>(sw.wbo.late_inputs()),
+            std::max(static_cast<double>(w.late_bound()), with_spread(late_alone)))
       << "the optimizer joined older inputs than its cycle's in " << sw.wbo.late_inputs() << " of "
-      << sw.wbo.cycles() << " cycles of the swap run";
+      << sw.wbo.cycles() << " cycles of the swap run, " << late_alone << " in the worse run without the swap";
   EXPECT_FALSE(sw.sim_damped);
   const double step_swap = max_step(sw, K - 1, K + 2, n_joints);
   const double step_run =
@@ -1012,6 +1024,7 @@ std::string alone_not_held(const RealtimeWindow& w, const RealtimeTake& t) {
   const std::pair<const RunRecord*, const char*> runs[] = {{&t.base, "incumbent alone"},
                                                            {&t.repl, "replacement alone"}};
   for (const auto& [r, name] : runs) {
+    const std::size_t before = why.size();
     const Stale stale = stale_between(*r, from, to);
     const auto cycles = static_cast<double>(to - from + 1);
     if (static_cast<double>(stale.ours()) > kPlatformMissShare * cycles) {
@@ -1030,6 +1043,14 @@ std::string alone_not_held(const RealtimeWindow& w, const RealtimeTake& t) {
     if (r->pelvis_z0 > 0 && pelvis_sag(*r) >= kPelvisSagLimit) {
       std::snprintf(buf, sizeof buf, "%s%s: the pelvis went %.1f mm below its start", why.empty() ? "" : "; ", name,
                     1e3 * pelvis_sag(*r));
+      why += buf;
+    }
+    if (why.size() != before && !r->state.empty()) {
+      // The budget, to tell a machine that computes slowly from one that
+      // stalls: the sim's step and the chain after it share each period.
+      std::snprintf(buf, sizeof buf, "; %s: the sim's step took %.0f us at the mean, state to command %s us "
+                    "(p50/p99/max), of a %.0f us period", name, r->sim.compute_us_mean(),
+                    chain_latency(*r, from, to).c_str(), 1e6 * period_of(r->state.rbegin()->second));
       why += buf;
     }
   }
