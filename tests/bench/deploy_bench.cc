@@ -229,8 +229,9 @@ int bench_realtime(double duration, int probe_us, int cpu_latency_us) {
   auto edits = test::realtime_edits(0.001, duration, test::kIdModelRealtime);
   // Each node's CPU-latency request (components/runtime/cpu_latency.h):
   // -1 lets the idle CPUs halt, as before the nodes made one.
-  edits.push_back({"sim", "cpu_latency_us", std::to_string(cpu_latency_us)});
-  for (const auto& p : test::kIdModelRealtime) edits.push_back({p.component, "cpu_latency_us", std::to_string(cpu_latency_us)});
+  const std::string latency = std::to_string(cpu_latency_us);
+  edits.push_back({"sim", "cpu_latency_us", latency});
+  for (const auto& p : test::kIdModelRealtime) edits.push_back({p.component, "cpu_latency_us", latency});
   so.graph_path = edited("arm_pd_id.xml", edits, "realtime");
   so.domain = g_domain;
   // The platform's own stalls over the same run: the misses they explain

@@ -10,14 +10,17 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "components/launcher/process_group.h"
+#include "components/runtime/cpu_latency.h"
 #include "components/runtime/node.h"
 #include "tests/support/malloc_counter.h"
 
@@ -71,7 +74,9 @@ class NodeSchedule : public ::testing::Test {
     sp.sched_priority = 0;
     sched_setscheduler(0, SCHED_OTHER, &sp);
     char tmpl[] = "/tmp/skinwbc_node_schedule_XXXXXX";
-    dir_ = mkdtemp(tmpl);
+    const char* made = mkdtemp(tmpl);
+    ASSERT_NE(made, nullptr) << "mkdtemp " << tmpl << ": " << std::strerror(errno);
+    dir_ = made;
     graph_ = dir_ + "/g.xml";
     std::ofstream(graph_) << "<graph name=\"g\" domain=\"164\">\n"
                              "  <component name=\"c\" executable=\"skinwbc_balance\">\n"
@@ -130,6 +135,21 @@ TEST_F(NodeSchedule, EveryThreadTakesTheLoopPriorityAtActivationAndBackgroundWit
 
   node.set_state(LifecycleState::kShutdown);
   EXPECT_EQ(all_at(SCHED_OTHER, 0), "") << "at shutdown";
+}
+
+TEST_F(NodeSchedule, AnActiveRealTimeNodeHoldsTheCpuLatencyRequestUntilShutdown) {
+  // components/runtime/cpu_latency.h: 0 us by default, while active only.
+  const std::int64_t before = cpu_latency_limit_us();
+  if (before < 0) GTEST_SKIP() << "/dev/cpu_dma_latency cannot be read here";
+  const auto owned = make_node();
+  Node& node = *owned;
+  EXPECT_EQ(cpu_latency_limit_us(), before) << "before activation";
+  node.set_state(LifecycleState::kActive);
+  EXPECT_EQ(cpu_latency_limit_us(), 0) << "active";
+  node.set_background(true);
+  EXPECT_EQ(cpu_latency_limit_us(), 0) << "in the background";
+  node.set_state(LifecycleState::kShutdown);
+  EXPECT_EQ(cpu_latency_limit_us(), before) << "at shutdown";
 }
 
 TEST_F(NodeSchedule, ABackgroundNodeActivatesAtTheBackgroundPriority) {
