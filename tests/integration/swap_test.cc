@@ -944,7 +944,7 @@ void expect_realtime_swap(const RealtimeWindow& w, const RealtimeTake& t) {
   // have as many as the worse of them plus its spread, as for the missed
   // cycles: on a machine computing slower the chain nears the deadline
   // with or without a swap (2026-12-21 22:33: 348 in the swap run, chain
-  // p50 1.68-1.85 ms in all three runs against a 2 ms deadline).
+  // p50 1.51-1.85 ms in all three runs against a 2 ms deadline).
   for (const RunRecord* r : {&base, &repl, &sw}) EXPECT_GT(r->wbo.cycles(), 0u) << "no status of the optimizer recorded";
   const std::uint64_t late_alone = std::max(base.wbo.late_inputs(), repl.wbo.late_inputs());
   EXPECT_LE(static_cast<double>(sw.wbo.late_inputs()),
