@@ -18,6 +18,9 @@ class CpuLatency : public ::testing::Test {
   void SetUp() override {
     before_ = cpu_latency_limit_us();
     if (before_ < 0) GTEST_SKIP() << "/dev/cpu_dma_latency cannot be read here";
+    // Another process's 0 us request (a real-time graph running) would
+    // hide this test's own: nothing it reads could then fail.
+    if (before_ == 0) GTEST_SKIP() << "another process holds the CPU-latency limit at 0 us";
   }
   std::int64_t before_ = -1;
 };

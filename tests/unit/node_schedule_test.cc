@@ -141,6 +141,7 @@ TEST_F(NodeSchedule, AnActiveRealTimeNodeHoldsTheCpuLatencyRequestUntilShutdown)
   // components/runtime/cpu_latency.h: 0 us by default, while active only.
   const std::int64_t before = cpu_latency_limit_us();
   if (before < 0) GTEST_SKIP() << "/dev/cpu_dma_latency cannot be read here";
+  if (before == 0) GTEST_SKIP() << "another process holds the CPU-latency limit at 0 us: the node's would not show";
   const auto owned = make_node();
   Node& node = *owned;
   EXPECT_EQ(cpu_latency_limit_us(), before) << "before activation";
