@@ -13,7 +13,8 @@ add_library(skinwbc_runtime STATIC
   runtime/memory_lock.cc
   runtime/node.cc
   runtime/params.cc
-  runtime/stats.cc)
+  runtime/stats.cc
+  runtime/thread_roles.cc)
 skinwbc_target_defaults(skinwbc_runtime)
 target_compile_definitions(skinwbc_runtime PRIVATE
   SKINWBC_SOURCE_DEPLOY_DIR="${SKINWBC_SOURCE_DEPLOY_DIR}")

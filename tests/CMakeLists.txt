@@ -27,6 +27,7 @@ skinwbc_unit_test(memory_lock_test skinwbc_runtime)
 # Both read the kernel's CPU-latency limit, which any request changes: one
 # at a time (components/runtime/cpu_latency.h).
 skinwbc_unit_test(cpu_latency_test skinwbc_runtime LOCK cpu_latency)
+skinwbc_unit_test(thread_roles_test skinwbc_runtime)
 skinwbc_unit_test(stats_test skinwbc_runtime)
 skinwbc_unit_test(idl_layout_test skinwbc_runtime)
 skinwbc_unit_test(trajectory_test skinwbc_trajectory)

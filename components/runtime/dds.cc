@@ -3,11 +3,15 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/rtps/common/LocatorList.hpp>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <mutex>
 #include <set>
+
+#include "components/runtime/thread_roles.h"
 
 #ifndef SKINWBC_SOURCE_DEPLOY_DIR
 #error "SKINWBC_SOURCE_DEPLOY_DIR must be defined by the build"
@@ -59,8 +63,12 @@ Participant::Participant(const std::string& name, int domain, const std::string&
     throw DdsError(profile_path + ": no participant profile named '" + participant_profile + "'");
   }
   qos.name(name);
+  const std::vector<pid_t> before = current_threads();
   participant_ =
       factory->create_participant(static_cast<dds::DomainId_t>(domain), qos, listener, dds::StatusMask::none());
+  for (pid_t t : current_threads()) {
+    if (std::find(before.begin(), before.end(), t) == before.end()) created_threads_.push_back(t);
+  }
   if (participant_ == nullptr) {
     throw DdsError("cannot create DDS participant '" + name + "' on domain " +
                    std::to_string(domain));
@@ -69,6 +77,16 @@ Participant::Participant(const std::string& name, int domain, const std::string&
   subscriber_ = participant_->create_subscriber(dds::SUBSCRIBER_QOS_DEFAULT);
   if (publisher_ == nullptr || subscriber_ == nullptr) {
     throw DdsError("cannot create publisher/subscriber for '" + name + "'");
+  }
+}
+
+void Participant::note_reader(dds::DataReader* reader) {
+  eprosima::fastdds::rtps::LocatorList locators;
+  if (reader->get_listening_locators(locators) != ReturnCode_t::RETCODE_OK) return;
+  for (const auto& l : locators) {
+    if (l.kind != LOCATOR_KIND_UDPv4 && l.kind != LOCATOR_KIND_UDPv6) continue;
+    const auto port = static_cast<std::uint16_t>(l.port);
+    if (std::find(user_ports_.begin(), user_ports_.end(), port) == user_ports_.end()) user_ports_.push_back(port);
   }
 }
 
@@ -138,6 +156,7 @@ dds::DataReader* create_reader(Participant& p, dds::Topic* topic, const Endpoint
     throw DdsError("cannot create reader on '" + topic_name + "' with profile '" +
                    choice.profile + "' (is it in the DDS profile file?)");
   }
+  p.note_reader(r);
   return r;
 }
 

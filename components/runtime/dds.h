@@ -7,6 +7,8 @@
 /// Reads and writes copy into caller-owned samples and never allocate, so
 /// they are fit for the control loop.
 
+#include <sys/types.h>
+
 #include <fastdds/dds/core/condition/GuardCondition.hpp>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -21,11 +23,13 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "components/runtime/types.h"
 
@@ -104,6 +108,16 @@ class Participant {
                       const char* profile) const;
   dds::DomainParticipant* get() { return participant_; }
   dds::Publisher* publisher() { return publisher_; }
+  /// The UDP ports this participant's user data arrives on, from its
+  /// readers' listening locators (note_reader); discovery arrives on
+  /// others (thread_roles.h). Empty until a reader exists.
+  const std::vector<std::uint16_t>& user_data_ports() const { return user_ports_; }
+  /// Record the UDP ports `reader` listens on; create_reader calls it.
+  void note_reader(dds::DataReader* reader);
+  /// The threads that appeared while the participant was created: Fast
+  /// DDS's own (event thread, receivers, flow controller; thread_roles.h).
+  /// Exact when nothing else starts a thread meanwhile, as in a node.
+  const std::vector<pid_t>& created_threads() const { return created_threads_; }
   dds::Subscriber* subscriber() { return subscriber_; }
 
   /// The topic `topic_name` of type T, created on first use.
@@ -132,6 +146,8 @@ class Participant {
   dds::Subscriber* subscriber_ = nullptr;
   std::map<std::string, dds::Topic*> topics_;
   WiringPolicy wiring_;
+  std::vector<std::uint16_t> user_ports_;
+  std::vector<pid_t> created_threads_;
 };
 
 /// Create a DataWriter from `choice` (its profile, and its ownership

@@ -21,6 +21,7 @@
 
 #include "components/runtime/clock.h"
 #include "components/runtime/memory_lock.h"
+#include "components/runtime/thread_roles.h"
 
 namespace skinwbc::runtime {
 
@@ -111,6 +112,7 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   match_timeout_s_ = params_->get_double("match_timeout", 30.0, 0.1, 3600.0);
   const int rt_priority = static_cast<int>(params_->get_int("rt_priority", 0, 0, 98));
   cpu_latency_us_ = static_cast<int>(params_->get_int("cpu_latency_us", 0, -1, 1000000));
+  background_dds_priority_ = static_cast<int>(params_->get_int("dds_background_priority", 2, 0, 98));
   const std::string cpus = params_->get_string("cpus", "any");
   if (cpus != "any") {
     // Before the participant exists, so every DDS thread inherits it.
@@ -190,41 +192,75 @@ void Node::set_flags(unsigned flags) {
   flags_ = flags;
 }
 
-/// Every thread of this process (the DDS threads too) to `policy`; false if
-/// the OS refused any (errno says why). Reads /proc/self/task with
+/// Every thread of this process (the DDS threads too) to `policy`, those
+/// found at activation to serve newcomers at `background_dds_priority`; false
+/// if the OS refused any (errno says why). Reads /proc/self/task with
 /// getdents64 through a descriptor opened once, into a fixed buffer:
 /// called from a running loop (a swap's change of role) it allocates
 /// nothing, where opendir/readdir would.
-bool Node::schedule_all_threads(int policy, int priority) {
+bool Node::schedule_all_threads(int policy, int priority, int background_dds_priority) {
   if (task_fd_ < 0) task_fd_ = open("/proc/self/task", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (task_fd_ < 0) return false;
-  if (lseek(task_fd_, 0, SEEK_SET) != 0) return false;
-  sched_param sp{};
-  sp.sched_priority = priority;
-  bool ok = true;
-  int first_errno = 0;
-  for (;;) {
-    const ssize_t n = getdents64(task_fd_, task_buf_.data(), task_buf_.size());
-    if (n < 0) return false;
-    if (n == 0) break;
-    for (ssize_t off = 0; off < n;) {
-      const auto* e = reinterpret_cast<const dirent64*>(task_buf_.data() + off);
-      off += e->d_reclen;
-      if (e->d_name[0] < '0' || e->d_name[0] > '9') continue;  // "." and ".."
-      if (sched_setscheduler(static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10)), policy, &sp) != 0 && ok) {
-        ok = false;
-        first_errno = errno;
-      }
+  std::array<pid_t, kMaxThreads> tids;
+  const long listed = list_threads(task_fd_, task_buf_.data(), task_buf_.size(), tids.data(), tids.size());
+  if (listed < 0) return false;
+  // More threads than room: the first kMaxThreads are scheduled, and the
+  // call reports the rest as a failure.
+  const long n = std::min<long>(listed, static_cast<long>(tids.size()));
+  bool ok = listed <= n;
+  int first_errno = ok ? 0 : EOVERFLOW;
+  for (long i = 0; i < n; ++i) {
+    const bool background_dds =
+        std::find(dds_background_tids_.begin(), dds_background_tids_.begin() + n_dds_background_, tids[i]) !=
+        dds_background_tids_.begin() + n_dds_background_;
+    sched_param sp{};
+    sp.sched_priority = background_dds ? background_dds_priority : priority;
+    if (sched_setscheduler(tids[i], policy, &sp) != 0 && ok) {
+      ok = false;
+      first_errno = errno;
     }
   }
   if (!ok) errno = first_errno;
   return ok;
 }
 
+/// At activation, still at normal priority: which of the threads Fast DDS
+/// started with the participant serve newcomers and repairs, not the loop
+/// (thread_roles.h): its discovery receiver, and its flow controller's
+/// thread (the one asleep in a futex wait without a timeout). A thread
+/// busy at the moment of looking reads as "running"; those are looked at
+/// again, a few times, 1 ms apart.
+void Node::find_dds_background_threads() {
+  n_dds_background_ = 0;
+  const auto& ports = participant_->user_data_ports();
+  const auto& tids = participant_->created_threads();
+  std::array<bool, kMaxThreads> known{};
+  const std::size_t n = std::min(tids.size(), known.size());
+  for (int attempt = 0; attempt < 10; ++attempt) {
+    bool unknown = false;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (known[i]) continue;
+      const ThreadRole r = thread_role(tids[i], ports.data(), ports.size());
+      if (r == ThreadRole::kUnknown) {
+        unknown = true;
+        continue;
+      }
+      known[i] = true;
+      if (r == ThreadRole::kDiscoveryReceiver || r == ThreadRole::kUntimedWait) {
+        dds_background_tids_[n_dds_background_++] = tids[i];
+      }
+    }
+    if (!unknown) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
 void Node::set_background(bool background) {
   if (background == background_) return;
   background_ = background;
-  if (realtime_) schedule_all_threads(SCHED_RR, background_ ? kBackgroundPriority : rt_priority_);
+  if (realtime_) {
+    const int prio = background_ ? kBackgroundPriority : rt_priority_;
+    schedule_all_threads(SCHED_RR, prio, dds_background_priority(prio));
+  }
 }
 
 void Node::set_state(LifecycleState s) {
@@ -249,8 +285,15 @@ void Node::set_state(LifecycleState s) {
                    "may take page faults\n", name_.c_str(), p.failed, p.failed + p.mappings, p.first_failed.c_str(),
                    std::strerror(p.first_errno));
     }
+    // What Fast DDS does for a newcomer (its discovery, the history a
+    // reliable writer owes a new reader) and for repairs, below every loop
+    // (thread_roles.h): it then runs in the loops' idle time instead of
+    // delaying them. Those threads are the lowest real-time ones: one of
+    // them that spins on a lock (the livelock below) spins only in the
+    // loops' idle time.
+    if (background_dds_priority_ > 0) find_dds_background_threads();
     const int prio = background_ ? kBackgroundPriority : rt_priority_;
-    if (!schedule_all_threads(SCHED_RR, prio)) {
+    if (!schedule_all_threads(SCHED_RR, prio, dds_background_priority(prio))) {
       std::fprintf(stderr, "skinwbc '%s': warning: SCHED_RR %d refused (%s); running with normal scheduling\n",
                    name_.c_str(), prio, std::strerror(errno));
     }
@@ -267,7 +310,7 @@ void Node::set_state(LifecycleState s) {
     // Shutting down (a retired incumbent, a stopped graph) at normal
     // priority: tearing DDS down takes no CPU from a loop still running.
     realtime_ = false;
-    schedule_all_threads(SCHED_OTHER, 0);
+    schedule_all_threads(SCHED_OTHER, 0, 0);
     cpu_latency_.release();
   }
   publish_status();

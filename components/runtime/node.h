@@ -17,7 +17,8 @@
 ///   status_period   s   period of the status sample            (0.1)
 ///   match_timeout   s   how long to wait for peers to match    (30)
 ///   rt_priority     -   SCHED_RR priority of the whole process, DDS
-///                       threads included, with memory locked; 0 = normal
+///                       threads included (those serving newcomers at
+///                       dds_background_priority), with memory locked; 0 = normal
 ///                       scheduling. Taken when the node turns active and
 ///                       given up when it shuts down: start-up (loading a
 ///                       model, discovery) and teardown run at normal
@@ -35,11 +36,23 @@
 ///                       (components/runtime/cpu_latency.h); 0 keeps
 ///                       idle CPUs polling instead of halting. -1 makes
 ///                       no request. Refused by the OS: a warning.   (0)
+///   dds_background_priority - with rt_priority: the SCHED_RR priority of
+///                       the Fast DDS threads that serve newcomers and
+///                       repairs, not the loop (its discovery receiver and
+///                       its flow controller's thread, thread_roles.h):
+///                       below every loop, so that a newcomer's discovery
+///                       and the history owed to its readers wait for the
+///                       loops instead of delaying them. 0 runs them at
+///                       rt_priority with the rest. At most rt_priority. (2)
 ///   cpus            -   CPUs the process (DDS threads included) may run on,
 ///                       e.g. "1" or "0,1"                          ("any")
 
+#include <sys/types.h>
+
+#include <algorithm>
 #include <array>
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -138,6 +151,10 @@ class Node {
   void set_background(bool background);
   bool background() const { return background_; }
   static constexpr int kBackgroundPriority = 1;
+  /// The threads run at dds_background_priority while the node is active
+  /// and not in the background, found at activation (thread_roles.h).
+  const pid_t* dds_background_threads() const { return dds_background_tids_.data(); }
+  std::size_t dds_background_thread_count() const { return n_dds_background_; }
   /// Set the status flags; a change is stamped (flags_changed_ns) so an
   /// observer can tell when it happened however late it hears of it.
   void set_flags(unsigned flags);
@@ -176,7 +193,14 @@ class Node {
   void flush_status() { status_writer_->flush(std::chrono::milliseconds(300)); }
 
  private:
-  bool schedule_all_threads(int policy, int priority);
+  /// Every thread to `policy` at `priority`, those of
+  /// dds_background_threads() at `background_dds_priority`.
+  bool schedule_all_threads(int policy, int priority, int background_dds_priority);
+  void find_dds_background_threads();
+  /// Their priority beside a loop at `prio`.
+  int dds_background_priority(int prio) const {
+    return background_dds_priority_ > 0 ? std::min(background_dds_priority_, prio) : prio;
+  }
 
   struct Requirement {
     std::function<int()> matched;
@@ -204,6 +228,10 @@ class Node {
   int cpu_latency_us_ = 0;   // -1: no request
   CpuLatencyRequest cpu_latency_;  // held while realtime_
   bool background_ = false;  // set_background()
+  int background_dds_priority_ = 2;  // 0: rt_priority
+  static constexpr std::size_t kMaxThreads = 256;
+  std::array<pid_t, kMaxThreads> dds_background_tids_{};
+  std::size_t n_dds_background_ = 0;
   int task_fd_ = -1;         // /proc/self/task, opened at the first use
   alignas(8) std::array<char, 4096> task_buf_{};  // its entries (getdents64, struct dirent64)
   std::set<std::string> own_shm_;  // its participant's shared-memory files (memory_lock.h)

@@ -1,6 +1,8 @@
 // How a real-time node schedules its threads (components/runtime/node.h):
 // SCHED_RR at its rt_priority from activation, every thread of the process
-// (the DDS ones too); kBackgroundPriority while its output is not the
+// (the DDS ones too) but those serving newcomers (its discovery receiver
+// and flow controller), at dds_background_priority below the loops;
+// kBackgroundPriority while its output is not the
 // loop's (a swap's shadow, a retired incumbent), without allocating; normal
 // scheduling again at shutdown. Checked on a real node, by reading each
 // thread's policy and priority back from the kernel.
@@ -9,6 +11,7 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
@@ -64,6 +67,35 @@ std::string all_at(int policy, int priority) {
   return "";
 }
 
+/// "" if the node's DDS background threads run `policy` at `discovery` and
+/// every other thread at `priority`, else the first that does not.
+std::string split_at(const Node& node, int policy, int priority, int discovery) {
+  const pid_t* d = node.dds_background_threads();
+  const std::size_t nd = node.dds_background_thread_count();
+  DIR* dir = opendir("/proc/self/task");
+  if (dir == nullptr) return "/proc/self/task unreadable";
+  std::string out;
+  int threads = 0;
+  while (const dirent* e = readdir(dir)) {
+    if (e->d_name[0] == '.') continue;
+    ++threads;
+    const auto tid = static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10));
+    const bool is_discovery = std::find(d, d + nd, tid) != d + nd;
+    sched_param sp{};
+    const int pol = sched_getscheduler(tid);
+    sched_getparam(tid, &sp);
+    const int want = is_discovery ? discovery : priority;
+    if (out.empty() && (pol != policy || sp.sched_priority != want)) {
+      out = std::string(is_discovery ? "DDS background thread " : "thread ") + e->d_name + " runs policy " +
+            std::to_string(pol) + " priority " + std::to_string(sp.sched_priority) + ", expected " +
+            std::to_string(policy) + " / " + std::to_string(want);
+    }
+  }
+  closedir(dir);
+  if (out.empty() && threads < 2) out = "only " + std::to_string(threads) + " thread(s) seen";
+  return out;
+}
+
 class NodeSchedule : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -110,11 +142,17 @@ class NodeSchedule : public ::testing::Test {
 TEST_F(NodeSchedule, EveryThreadTakesTheLoopPriorityAtActivationAndBackgroundWithoutAllocating) {
   const auto owned = make_node();
   Node& node = *owned;
+  // A reader, as every component has: its listening ports tell the
+  // user-data receiver from the discovery receiver (thread_roles.h).
+  const auto status = node.reader<msg::ComponentStatus>("status", qos::kStatus);
   // Before activation: start-up runs at normal priority (node.h).
   EXPECT_EQ(all_at(SCHED_OTHER, 0), "");
 
   node.set_state(LifecycleState::kActive);
-  EXPECT_EQ(all_at(SCHED_RR, 7), "") << "at activation";
+  // The shipped profile's UDP: one metatraffic unicast receiver, and the
+  // flow controller's thread.
+  EXPECT_EQ(node.dds_background_thread_count(), 2u) << "DDS background threads found at activation";
+  EXPECT_EQ(split_at(node, SCHED_RR, 7, 2), "") << "at activation: dds_background_priority 2 by default";
 
   std::size_t mallocs = 0;
   {
@@ -130,7 +168,7 @@ TEST_F(NodeSchedule, EveryThreadTakesTheLoopPriorityAtActivationAndBackgroundWit
     node.set_background(false);  // the loop's priority again
     mallocs += test::thread_mallocs() - before;
   }
-  EXPECT_EQ(all_at(SCHED_RR, 7), "") << "back in the foreground";
+  EXPECT_EQ(split_at(node, SCHED_RR, 7, 2), "") << "back in the foreground";
   EXPECT_EQ(mallocs, 0u) << "a change of role allocated";
 
   node.set_state(LifecycleState::kShutdown);
@@ -163,8 +201,25 @@ TEST_F(NodeSchedule, ABackgroundNodeActivatesAtTheBackgroundPriority) {
   node.set_state(LifecycleState::kActive);
   EXPECT_EQ(all_at(SCHED_RR, Node::kBackgroundPriority), "") << "at activation in the background";
   node.set_background(false);
-  EXPECT_EQ(all_at(SCHED_RR, 7), "") << "at the decide cycle";
+  EXPECT_EQ(split_at(node, SCHED_RR, 7, 2), "") << "at the decide cycle";
   node.set_state(LifecycleState::kShutdown);
+}
+
+TEST_F(NodeSchedule, DdsBackgroundPriorityZeroKeepsEveryDdsThreadWithTheLoop) {
+  std::ofstream(graph_) << "<graph name=\"g\" domain=\"164\">\n"
+                           "  <component name=\"c\" executable=\"skinwbc_balance\">\n"
+                           "    <param name=\"rt_priority\" value=\"7\"/>\n"
+                           "    <param name=\"dds_background_priority\" value=\"0\"/>\n"
+                           "  </component>\n"
+                           "</graph>\n";
+  const auto owned = make_node();
+  Node& node = *owned;
+  const auto status = node.reader<msg::ComponentStatus>("status", qos::kStatus);
+  node.set_state(LifecycleState::kActive);
+  EXPECT_EQ(node.dds_background_thread_count(), 0u);
+  EXPECT_EQ(all_at(SCHED_RR, 7), "") << "every thread at the loop's priority, as before dds_background_priority";
+  node.set_state(LifecycleState::kShutdown);
+  EXPECT_EQ(all_at(SCHED_OTHER, 0), "") << "at shutdown";
 }
 
 }  // namespace
