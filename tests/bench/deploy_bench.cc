@@ -6,10 +6,13 @@
 ///   skinwbc_deploy_bench failover  kill -9 of each humanoid component: to noticed, to restarted-active
 ///   skinwbc_deploy_bench realtime  60 s at 1 kHz in real time with a swap in the middle: missed cycles
 ///   skinwbc_deploy_bench hangs --model M  graph-ups of the real-time Calandra graph: how many hang
+///   skinwbc_deploy_bench newcomers  participants joining a real-time loop: what their discovery costs it
 ///
 /// It reports; it asserts nothing (a benchmark's numbers depend on the
 /// machine and its load).
 #include <CLI/CLI.hpp>
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <tinyxml2.h>
 
@@ -17,6 +20,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <numeric>
@@ -28,6 +32,7 @@
 #include "components/launcher/graph_edit.h"
 #include "components/launcher/supervisor.h"
 #include "components/runtime/inbox.h"
+#include "components/runtime/stats.h"
 #include "components/runtime/types.h"
 #include "tests/support/realtime_placement.h"
 #include "tests/support/stall_probe.h"
@@ -324,6 +329,190 @@ int bench_realtime(double duration, int probe_us, int cpu_latency_us) {
   return 0;
 }
 
+/// What newcomers to the domain cost a running real-time loop: the ID-model
+/// graph at 1 kHz, pinned as `realtime` pins it, and every 1.5 s a
+/// participant joins the domain (a reader of joint_state and of reference,
+/// as a swap's replacement or a restarted component has), stays 0.5 s and
+/// leaves. Over the 0.4 s after each join, after each leave, and in the
+/// quiet 0.4 s before the next join: the states without a fresh command,
+/// the windows in which the sim published a state 1.5 ms or more later
+/// after its tick than the state before it, and the chain's latency (state
+/// to command of the same cycle). `rounds` graph-ups per setting of every node's
+/// dds_background_priority (node.h: 2, below the loops; 0, at the loop's
+/// own priority, as before), alternated. Without `state_reader` the
+/// newcomer reads reference only: its discovery without the history the
+/// sim's joint_state writer owes a new reader (thread_roles.h).
+/// SKINWBC_BENCH_DUMP=PATH writes each graph-up's states, joins and stalls
+/// to PATH.<round>.<priority>, for a look at the time line.
+int bench_newcomers(int rounds, int joins, int probe_us, bool state_reader) {
+  struct Window {
+    std::uint64_t states = 0, stale = 0, stale_in_stall = 0;
+    runtime::DurationHistogram chain;
+    // Delays: a state out at least 1.5 ms later after its tick than the
+    // state before it. How many windows had one, and the largest of each.
+    std::uint64_t windows = 0, delayed = 0;
+    double delay_min_ms = 0.0, delay_max_ms = 0.0;
+  };
+  constexpr double kWarmup = 2.0, kEvery = 1.5, kStay = 0.5, kSpan = 0.4;
+  const double duration = kWarmup + joins * kEvery + 1.0;
+  std::printf("newcomers joining a real-time loop: arm PD+ID at 1 kHz, sim on CPU 0, the rest on CPU 1; %d joins a "
+              "graph-up, each for %.1f s, reading %s; %d graph-ups per dds_background_priority, alternated\n",
+              joins, kStay, state_reader ? "joint_state and reference" : "reference only", rounds);
+  std::map<int, std::array<Window, 3>> by_priority;  // after join, after leave, quiet
+  for (int round = 0; round < rounds; ++round) {
+    for (const int dp : {2, 0}) {
+      auto edits = test::realtime_edits(0.001, duration, test::kIdModelRealtime);
+      edits.push_back({"sim", "dds_background_priority", std::to_string(dp)});
+      for (const auto& pl : test::kIdModelRealtime) {
+        edits.push_back({pl.component, "dds_background_priority", std::to_string(dp)});
+      }
+      launcher::SupervisorOptions so;
+      so.graph_path = edited("arm_pd_id.xml", edits, "newcomers");
+      so.domain = g_domain;
+      std::optional<test::StallProbe> probe;
+      if (probe_us > 0) probe.emplace(std::vector<int>{0, 1}, std::chrono::microseconds(probe_us));
+      launcher::Supervisor sup(so);
+      std::map<std::uint64_t, std::pair<std::int64_t, bool>> states;  // cycle -> stamp, fresh
+      std::map<std::uint64_t, std::int64_t> commands;                 // cycle -> stamp
+      auto state_in = std::make_unique<runtime::Inbox<msg::JointState, 4096>>(sup.runner().participant(),
+                                                                              "joint_state", runtime::qos::kControl);
+      auto cmd_in = std::make_unique<runtime::Inbox<msg::TorqueCommand, 4096>>(
+          sup.runner().participant(), "torque_command", runtime::qos::kControl);
+      msg::JointState st{};
+      msg::TorqueCommand cmd{};
+      auto drain = [&] {
+        std::int64_t arrival = 0;
+        while (state_in->take(st, arrival)) states[st.cycle()] = {st.stamp_ns(), msg::fresh_command(st)};
+        while (cmd_in->take(cmd, arrival)) commands.emplace(cmd.cycle(), cmd.stamp_ns());
+      };
+      auto pump_until = [&](std::int64_t t_ns) {
+        while (runtime::monotonic_ns() < t_ns && sup.step(std::chrono::milliseconds(2))) drain();
+      };
+      sup.up();
+      const std::int64_t t0 = runtime::monotonic_ns();
+      pump_until(t0 + static_cast<std::int64_t>(kWarmup * 1e9));
+      std::vector<std::pair<std::int64_t, std::int64_t>> joined;  // join, leave stamps
+      // The newcomer's threads and its creation's kernel work on the
+      // controllers' CPU, where the launcher starts a swap's replacement;
+      // a PREEMPT_NONE kernel would otherwise let them hold the sim's.
+      cpu_set_t all, controllers;
+      pthread_getaffinity_np(pthread_self(), sizeof all, &all);
+      CPU_ZERO(&controllers);
+      CPU_SET(1, &controllers);
+      pthread_setaffinity_np(pthread_self(), sizeof controllers, &controllers);
+      for (int j = 0; j < joins && !sup.sim_finished(); ++j) {
+        const std::int64_t tj = runtime::monotonic_ns();
+        {
+          runtime::Participant newcomer("newcomer", g_domain, runtime::default_profile_path());
+          std::optional<runtime::Inbox<msg::JointState, 16>> a;
+          if (state_reader) a.emplace(newcomer, "joint_state", runtime::qos::kControl);
+          runtime::Inbox<msg::ReferenceSample, 16> b(newcomer, "reference", runtime::qos::kControl);
+          pump_until(tj + static_cast<std::int64_t>(kStay * 1e9));
+        }
+        const std::int64_t tl = runtime::monotonic_ns();
+        joined.emplace_back(tj, tl);
+        pump_until(tj + static_cast<std::int64_t>(kEvery * 1e9));
+      }
+      pthread_setaffinity_np(pthread_self(), sizeof all, &all);
+      while (!sup.sim_finished() && sup.step(std::chrono::milliseconds(2))) drain();
+      for (int i = 0; i < 30; ++i) {
+        sup.step(std::chrono::milliseconds(10));
+        drain();
+      }
+      if (probe) probe->stop();
+      sup.down("bench");
+      launcher::clean_stale_shm();
+      if (const char* dump = std::getenv("SKINWBC_BENCH_DUMP")) {
+        // Every state (cycle, stamp, fresh, its command's stamp or -1) and
+        // every join and leave, for a look at a round's time line.
+        const std::string path = std::string(dump) + "." + std::to_string(round) + "." + std::to_string(dp);
+        if (FILE* f = std::fopen(path.c_str(), "w")) {
+          for (const auto& [tj, tl] : joined) {
+            std::fprintf(f, "join %lld %lld\n", static_cast<long long>(tj), static_cast<long long>(tl));
+          }
+          for (const auto& [c, v] : states) {
+            const auto it = commands.find(c);
+            std::fprintf(f, "state %llu %lld %d %lld\n", static_cast<unsigned long long>(c),
+                         static_cast<long long>(v.first),
+                         v.second ? 1 : 0, it == commands.end() ? -1LL : static_cast<long long>(it->second));
+          }
+          if (probe) {
+            for (const auto& sl : probe->stalls()) {
+              std::fprintf(f, "stall %d %lld %lld\n", sl.cpu, static_cast<long long>(sl.begin_ns),
+                           static_cast<long long>(sl.end_ns));
+            }
+          }
+          std::fclose(f);
+        }
+      }
+      // Each state's offset from the tick grid, stamp - cycle * dt. An
+      // overrun skips ticks, not cycles, and moves the grid by whole
+      // periods: a delay is a step up between consecutive states.
+      std::vector<std::pair<std::uint64_t, std::int64_t>> offs;
+      for (const auto& [c, v] : states) offs.emplace_back(c, v.first - static_cast<std::int64_t>(c) * 1'000'000);
+      auto& w = by_priority[dp];
+      const auto span_ns = static_cast<std::int64_t>(kSpan * 1e9);
+      const auto quiet_ns = static_cast<std::int64_t>((kEvery - kSpan) * 1e9);
+      for (const auto& [tj, tl] : joined) {
+        const std::int64_t begins[3] = {tj, tl, tj + quiet_ns};
+        for (int k = 0; k < 3; ++k) {
+          double worst = 0.0;
+          for (std::size_t i = 1; i < offs.size(); ++i) {
+            const std::int64_t stamp = states[offs[i].first].first;
+            if (stamp < begins[k] || stamp >= begins[k] + span_ns || offs[i - 1].first + 1 != offs[i].first) continue;
+            worst = std::max(worst, static_cast<double>(offs[i].second - offs[i - 1].second) * 1e-6);
+          }
+          Window& win = w[k];
+          ++win.windows;
+          if (worst >= 1.5) {
+            win.delay_min_ms = win.delayed == 0 ? worst : std::min(win.delay_min_ms, worst);
+            win.delay_max_ms = std::max(win.delay_max_ms, worst);
+            ++win.delayed;
+          }
+        }
+      }
+      for (std::size_t i = 1; i < offs.size(); ++i) {
+        const std::uint64_t c = offs[i].first;
+        const auto& [stamp, fresh] = states[c];
+        int which = -1;
+        for (const auto& [tj, tl] : joined) {
+          if (stamp >= tj && stamp < tj + span_ns) which = 0;
+          if (stamp >= tl && stamp < tl + span_ns) which = 1;
+          if (stamp >= tj + static_cast<std::int64_t>((kEvery - kSpan) * 1e9) &&
+              stamp < tj + static_cast<std::int64_t>(kEvery * 1e9)) which = 2;
+        }
+        if (which < 0) continue;
+        Window& win = w[which];
+        ++win.states;
+        if (const auto it = commands.find(c); it != commands.end()) win.chain.record_ns(it->second - stamp);
+        if (!fresh) {
+          ++win.stale;
+          const std::int64_t prev = offs[i - 1].first + 1 == c ? states[offs[i - 1].first].first : -1;
+          if (probe && test::StallProbe::in_step(probe->stalls(), prev, stamp, 1'000'000) != nullptr) {
+            ++win.stale_in_stall;
+          }
+        }
+      }
+      std::printf("  round %d, dds_background_priority %d: %zu joins, sim missed %llu in all%s%s\n", round + 1, dp,
+                  joined.size(), static_cast<unsigned long long>(sup.runner().status("sim")->missed_cycles()),
+                  probe ? "; stalls: " : "", probe ? probe->summary().c_str() : "");
+    }
+  }
+  const char* names[] = {"0.4 s after a join", "0.4 s after a leave", "the quiet 0.4 s before a join"};
+  for (const auto& [dp, w] : by_priority) {
+    std::printf("dds_background_priority %d%s:\n", dp, dp == 0 ? " (the loop's own)" : "");
+    for (int k = 0; k < 3; ++k) {
+      std::printf("  %-30s %6llu states, %4llu without a fresh command (%llu in stalls); sim delayed by 1.5 ms or "
+                  "more in %llu of %llu (%.1f-%.1f ms); chain us p50/p99/max %.0f/%.0f/%.0f\n",
+                  names[k], static_cast<unsigned long long>(w[k].states), static_cast<unsigned long long>(w[k].stale),
+                  static_cast<unsigned long long>(w[k].stale_in_stall), static_cast<unsigned long long>(w[k].delayed),
+                  static_cast<unsigned long long>(w[k].windows), w[k].delay_min_ms, w[k].delay_max_ms,
+                  w[k].chain.percentile_us(0.5), w[k].chain.percentile_us(0.99), w[k].chain.max_us());
+    }
+  }
+  return 0;
+}
+
 /// Graph-ups of the real-time Calandra graph, placed as swap_test places it
 /// (tests/support/realtime_placement.h: the sim alone on CPU 0, the seven
 /// others on CPU 1, all SCHED_RR, 250 Hz), back to back, each run for
@@ -409,6 +598,16 @@ int main(int argc, char** argv) {
                  "every node's cpu_latency_us (-1: no request, the idle CPUs halt; docs/PERFORMANCE.md)")
       ->check(CLI::Range(-1, 1000000))
       ->capture_default_str();
+  auto* nc = app.add_subcommand("newcomers", "what participants joining and leaving cost a real-time loop, by "
+                                            "dds_background_priority");
+  int nc_rounds = 3, nc_joins = 12;
+  nc->add_option("--rounds", nc_rounds, "graph-ups per dds_background_priority")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  nc->add_option("--joins", nc_joins, "newcomers a graph-up")->check(CLI::PositiveNumber)->capture_default_str();
+  nc->add_option("--probe-us", probe_us, "stall probe period, us (0: no probe)")->check(CLI::Range(0, 100000));
+  bool nc_no_state = false;
+  nc->add_flag("--no-state-reader", nc_no_state, "the newcomer reads reference only, not joint_state");
   auto* hg = app.add_subcommand("hangs", "graph-ups of the real-time Calandra graph, back to back: how many never come up");
   std::string model;
   hg->add_option("--model", model, "GP contact model for expert0 (e.g. calandra_results/models/cm_bottle.model)")
@@ -430,6 +629,7 @@ int main(int argc, char** argv) {
     if (*fo) rc = bench_failover();
     if (*rt) rc = bench_realtime(duration, probe_us, cpu_latency_us);
     if (*hg) rc = bench_hangs(model, hang_reps, hang_timeout, hang_run);
+    if (*nc) rc = bench_newcomers(nc_rounds, nc_joins, probe_us, !nc_no_state);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "skinwbc_deploy_bench: %s\n", e.what());
     rc = 1;
