@@ -831,6 +831,19 @@ std::string chain_latency(const RunRecord& r, std::uint64_t from, std::uint64_t 
   return buf;
 }
 
+/// How much later after its tick than the quickest nearby each state of
+/// [from, to] was published (published_late_us), µs, as "p50/p99/max".
+std::string state_lateness(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
+  runtime::DurationHistogram h;
+  for (auto it = r.state.lower_bound(from); it != r.state.end() && it->first <= to; ++it) {
+    h.record_ns(static_cast<std::int64_t>(published_late_us(r, it) * 1e3));
+  }
+  if (h.count() == 0) return "none";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.0f/%.0f/%.0f", h.percentile_us(0.5), h.percentile_us(0.99), h.max_us());
+  return buf;
+}
+
 /// A count the swap run may reach when the runs without it had `alone`:
 /// `alone` plus its spread, as a Poisson count, 4 standard deviations, + 2.
 double with_spread(std::uint64_t alone) {
@@ -983,6 +996,16 @@ void expect_realtime_swap(const RealtimeWindow& w, const RealtimeTake& t) {
               what, chain_latency(sw, from, K).c_str(), chain_latency(base, from, K).c_str(),
               chain_latency(repl, from, K).c_str(), chain_latency(sw, K, to).c_str(), chain_latency(base, K, to).c_str(),
               chain_latency(repl, K, to).c_str());
+  // The replacement's start-up and the discovery it causes in the running
+  // nodes fall in the first half second after the request (docs/SWAP.md,
+  // "What a newcomer costs the running nodes").
+  const auto half_second = static_cast<std::uint64_t>(std::lround(0.5 / period_of(sw.state.rbegin()->second)));
+  const std::uint64_t startup_end = std::min<std::uint64_t>(K, from + half_second);
+  std::printf("real time, %s: in the first 0.5 s after the request, chain latency %s (incumbent alone %s, replacement "
+              "alone %s), the sim's states later after their tick than the quickest nearby by %s (%s, %s) us\n",
+              what, chain_latency(sw, from, startup_end).c_str(), chain_latency(base, from, startup_end).c_str(),
+              chain_latency(repl, from, startup_end).c_str(), state_lateness(sw, from, startup_end).c_str(),
+              state_lateness(base, from, startup_end).c_str(), state_lateness(repl, from, startup_end).c_str());
   std::printf("real time, %s: without the swap, the same window's missed cycles: incumbent alone%s; replacement "
               "alone%s\n",
               what, base_w.at.empty() ? " none" : base_w.at.c_str(), repl_w.at.empty() ? " none" : repl_w.at.c_str());
