@@ -98,6 +98,10 @@ pid_t ProcessGroup::start(const ProcessSpec& spec) {
                                      O_WRONLY | O_CREAT | O_APPEND, 0644);
     posix_spawn_file_actions_adddup2(&files, STDOUT_FILENO, STDERR_FILENO);
   }
+  // Nothing but stdin, stdout and stderr: Fast DDS opens its sockets
+  // without close-on-exec, and every component of a graph held the
+  // launcher's own participant ports open.
+  posix_spawn_file_actions_addclosefrom_np(&files, STDERR_FILENO + 1);
   // The child inherits the spawning thread's CPUs: pinned from exec on, its
   // start-up (loading, mapping, discovery) never runs beside a loop placed
   // on other CPUs. The node pins itself too, but only once it runs.

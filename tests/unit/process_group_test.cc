@@ -98,6 +98,25 @@ TEST(ProcessGroup, SendsOutputToTheFileAsked) {
   std::remove(tmpl);
 }
 
+// A child gets stdin, stdout and stderr and no other descriptor of the
+// launcher's, close-on-exec or not (Fast DDS's sockets are not).
+TEST(ProcessGroup, AChildInheritsNoDescriptorButTheStandardOnes) {
+  const int fd = open("/dev/null", O_RDONLY);  // no O_CLOEXEC, as Fast DDS's sockets
+  ASSERT_GE(fd, 3);
+  const std::string path = "/proc/self/fd/" + std::to_string(fd);
+  ProcessGroup g;
+  g.start({"probe", "/bin/sh", {"-c", "[ -e " + path + " ] && exit 7; [ -e /proc/self/fd/2 ] || exit 8; exit 0"},
+           "", {}});
+  std::vector<ProcessExit> exits;
+  for (int i = 0; i < 200 && exits.empty(); ++i) {
+    exits = g.reap();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  close(fd);
+  ASSERT_EQ(exits.size(), 1u);
+  EXPECT_EQ(exits[0].exit_code, 0) << "7: the child had the launcher's descriptor " << fd << "; 8: it had no stderr";
+}
+
 // A process given CPUs runs on them from its first instruction (the shell
 // reads its own mask), and the spawning thread keeps its own.
 TEST(ProcessGroup, StartsAProcessOnTheCpusAsked) {
