@@ -108,6 +108,7 @@ class Participant {
                       const char* profile) const;
   dds::DomainParticipant* get() { return participant_; }
   dds::Publisher* publisher() { return publisher_; }
+  dds::Subscriber* subscriber() { return subscriber_; }
   /// The UDP ports this participant's user data arrives on, from its
   /// readers' listening locators (note_reader); discovery arrives on
   /// others (thread_roles.h). Empty until a reader exists.
@@ -118,7 +119,6 @@ class Participant {
   /// DDS's own (event thread, receivers, flow controller; thread_roles.h).
   /// Exact when nothing else starts a thread meanwhile, as in a node.
   const std::vector<pid_t>& created_threads() const { return created_threads_; }
-  dds::Subscriber* subscriber() { return subscriber_; }
 
   /// The topic `topic_name` of type T, created on first use.
   template <typename T>

@@ -112,7 +112,7 @@ Node::Node(const NodeOptions& options, std::atomic<bool>& stop, dds::GuardCondit
   match_timeout_s_ = params_->get_double("match_timeout", 30.0, 0.1, 3600.0);
   const int rt_priority = static_cast<int>(params_->get_int("rt_priority", 0, 0, 98));
   cpu_latency_us_ = static_cast<int>(params_->get_int("cpu_latency_us", 0, -1, 1000000));
-  background_dds_priority_ = static_cast<int>(params_->get_int("dds_background_priority", 2, 0, 98));
+  dds_background_priority_ = static_cast<int>(params_->get_int("dds_background_priority", 2, 0, 98));
   const std::string cpus = params_->get_string("cpus", "any");
   if (cpus != "any") {
     // Before the participant exists, so every DDS thread inherits it.
@@ -193,12 +193,12 @@ void Node::set_flags(unsigned flags) {
 }
 
 /// Every thread of this process (the DDS threads too) to `policy`, those
-/// found at activation to serve newcomers at `background_dds_priority`; false
+/// found at activation to serve newcomers at `dds_priority`; false
 /// if the OS refused any (errno says why). Reads /proc/self/task with
 /// getdents64 through a descriptor opened once, into a fixed buffer:
 /// called from a running loop (a swap's change of role) it allocates
 /// nothing, where opendir/readdir would.
-bool Node::schedule_all_threads(int policy, int priority, int background_dds_priority) {
+bool Node::schedule_all_threads(int policy, int priority, int dds_priority) {
   if (task_fd_ < 0) task_fd_ = open("/proc/self/task", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   std::array<pid_t, kMaxThreads> tids;
   const long listed = list_threads(task_fd_, task_buf_.data(), task_buf_.size(), tids.data(), tids.size());
@@ -208,12 +208,10 @@ bool Node::schedule_all_threads(int policy, int priority, int background_dds_pri
   const long n = std::min<long>(listed, static_cast<long>(tids.size()));
   bool ok = listed <= n;
   int first_errno = ok ? 0 : EOVERFLOW;
+  const auto dds_end = dds_background_tids_.begin() + n_dds_background_;
   for (long i = 0; i < n; ++i) {
-    const bool background_dds =
-        std::find(dds_background_tids_.begin(), dds_background_tids_.begin() + n_dds_background_, tids[i]) !=
-        dds_background_tids_.begin() + n_dds_background_;
     sched_param sp{};
-    sp.sched_priority = background_dds ? background_dds_priority : priority;
+    sp.sched_priority = std::find(dds_background_tids_.begin(), dds_end, tids[i]) != dds_end ? dds_priority : priority;
     if (sched_setscheduler(tids[i], policy, &sp) != 0 && ok) {
       ok = false;
       first_errno = errno;
@@ -259,7 +257,7 @@ void Node::set_background(bool background) {
   background_ = background;
   if (realtime_) {
     const int prio = background_ ? kBackgroundPriority : rt_priority_;
-    schedule_all_threads(SCHED_RR, prio, dds_background_priority(prio));
+    schedule_all_threads(SCHED_RR, prio, dds_background_priority_beside(prio));
   }
 }
 
@@ -291,9 +289,9 @@ void Node::set_state(LifecycleState s) {
     // delaying them. Those threads are the lowest real-time ones: one of
     // them that spins on a lock (the livelock below) spins only in the
     // loops' idle time.
-    if (background_dds_priority_ > 0) find_dds_background_threads();
+    if (dds_background_priority_ > 0) find_dds_background_threads();
     const int prio = background_ ? kBackgroundPriority : rt_priority_;
-    if (!schedule_all_threads(SCHED_RR, prio, dds_background_priority(prio))) {
+    if (!schedule_all_threads(SCHED_RR, prio, dds_background_priority_beside(prio))) {
       std::fprintf(stderr, "skinwbc '%s': warning: SCHED_RR %d refused (%s); running with normal scheduling\n",
                    name_.c_str(), prio, std::strerror(errno));
     }

@@ -194,12 +194,12 @@ class Node {
 
  private:
   /// Every thread to `policy` at `priority`, those of
-  /// dds_background_threads() at `background_dds_priority`.
-  bool schedule_all_threads(int policy, int priority, int background_dds_priority);
+  /// dds_background_threads() at `dds_priority`.
+  bool schedule_all_threads(int policy, int priority, int dds_priority);
   void find_dds_background_threads();
   /// Their priority beside a loop at `prio`.
-  int dds_background_priority(int prio) const {
-    return background_dds_priority_ > 0 ? std::min(background_dds_priority_, prio) : prio;
+  int dds_background_priority_beside(int prio) const {
+    return dds_background_priority_ > 0 ? std::min(dds_background_priority_, prio) : prio;
   }
 
   struct Requirement {
@@ -228,7 +228,7 @@ class Node {
   int cpu_latency_us_ = 0;   // -1: no request
   CpuLatencyRequest cpu_latency_;  // held while realtime_
   bool background_ = false;  // set_background()
-  int background_dds_priority_ = 2;  // 0: rt_priority
+  int dds_background_priority_ = 2;  // 0: rt_priority
   static constexpr std::size_t kMaxThreads = 256;
   std::array<pid_t, kMaxThreads> dds_background_tids_{};
   std::size_t n_dds_background_ = 0;

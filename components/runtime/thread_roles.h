@@ -1,7 +1,8 @@
 #pragma once
 /// @file
-/// Which of a process's threads are Fast DDS's discovery receivers, so a
-/// real-time node can run them below every loop (node.h, rt_priority).
+/// Which of a process's threads are Fast DDS's discovery receiver and flow
+/// controller, so a real-time node can run them below every loop (node.h,
+/// dds_background_priority).
 ///
 /// A newcomer to the domain (a swap's replacement, a restarted component)
 /// makes every running participant parse its announcements and match its
@@ -35,7 +36,8 @@
 /// from /proc/self/task/<tid>/syscall, its socket's port by getsockname on
 /// the descriptor it waits on.
 ///
-/// Everything here reads fixed buffers and allocates nothing.
+/// thread_role() and list_threads() read fixed buffers and allocate
+/// nothing; current_threads() allocates, for start-up.
 #include <sys/types.h>
 
 #include <cstddef>

@@ -224,6 +224,15 @@ int bench_failover() {
   return 0;
 }
 
+/// `param` = `value` on the sim and on every component of `places`
+/// (RealtimePlace entries, as realtime_edits takes them).
+template <typename Places>
+void set_on_every_node(std::vector<test::ParamEdit>& edits, const Places& places, const std::string& param,
+                       const std::string& value) {
+  edits.push_back({"sim", param, value});
+  for (const auto& p : places) edits.push_back({p.component, param, value});
+}
+
 int bench_realtime(double duration, int probe_us, int cpu_latency_us) {
   // The ID-model graph on the wall clock at 1 kHz, pinned as
   // deploy/arm_pd_realtime.xml pins it: the sim alone on CPU 0 at priority 60,
@@ -234,9 +243,7 @@ int bench_realtime(double duration, int probe_us, int cpu_latency_us) {
   auto edits = test::realtime_edits(0.001, duration, test::kIdModelRealtime);
   // Each node's CPU-latency request (components/runtime/cpu_latency.h):
   // -1 lets the idle CPUs halt, as before the nodes made one.
-  const std::string latency = std::to_string(cpu_latency_us);
-  edits.push_back({"sim", "cpu_latency_us", latency});
-  for (const auto& p : test::kIdModelRealtime) edits.push_back({p.component, "cpu_latency_us", latency});
+  set_on_every_node(edits, test::kIdModelRealtime, "cpu_latency_us", std::to_string(cpu_latency_us));
   so.graph_path = edited("arm_pd_id.xml", edits, "realtime");
   so.domain = g_domain;
   // The platform's own stalls over the same run: the misses they explain
@@ -362,10 +369,7 @@ int bench_newcomers(int rounds, int joins, int probe_us, bool state_reader) {
   for (int round = 0; round < rounds; ++round) {
     for (const int dp : {2, 0}) {
       auto edits = test::realtime_edits(0.001, duration, test::kIdModelRealtime);
-      edits.push_back({"sim", "dds_background_priority", std::to_string(dp)});
-      for (const auto& pl : test::kIdModelRealtime) {
-        edits.push_back({pl.component, "dds_background_priority", std::to_string(dp)});
-      }
+      set_on_every_node(edits, test::kIdModelRealtime, "dds_background_priority", std::to_string(dp));
       launcher::SupervisorOptions so;
       so.graph_path = edited("arm_pd_id.xml", edits, "newcomers");
       so.domain = g_domain;
@@ -451,45 +455,49 @@ int bench_newcomers(int rounds, int joins, int probe_us, bool state_reader) {
       std::vector<std::pair<std::uint64_t, std::int64_t>> offs;
       for (const auto& [c, v] : states) offs.emplace_back(c, v.first - static_cast<std::int64_t>(c) * 1'000'000);
       auto& w = by_priority[dp];
+      // Window k of join j: after the join, after the leave, the quiet one.
       const auto span_ns = static_cast<std::int64_t>(kSpan * 1e9);
       const auto quiet_ns = static_cast<std::int64_t>((kEvery - kSpan) * 1e9);
-      for (const auto& [tj, tl] : joined) {
-        const std::int64_t begins[3] = {tj, tl, tj + quiet_ns};
-        for (int k = 0; k < 3; ++k) {
-          double worst = 0.0;
-          for (std::size_t i = 1; i < offs.size(); ++i) {
-            const std::int64_t stamp = states[offs[i].first].first;
-            if (stamp < begins[k] || stamp >= begins[k] + span_ns || offs[i - 1].first + 1 != offs[i].first) continue;
-            worst = std::max(worst, static_cast<double>(offs[i].second - offs[i - 1].second) * 1e-6);
-          }
-          Window& win = w[k];
-          ++win.windows;
-          if (worst >= 1.5) {
-            win.delay_min_ms = win.delayed == 0 ? worst : std::min(win.delay_min_ms, worst);
-            win.delay_max_ms = std::max(win.delay_max_ms, worst);
-            ++win.delayed;
+      const auto window_of = [&](std::int64_t stamp) -> std::pair<int, int> {
+        for (std::size_t j = 0; j < joined.size(); ++j) {
+          const auto [tj, tl] = joined[j];
+          const std::int64_t begins[3] = {tj, tl, tj + quiet_ns};
+          for (int k = 0; k < 3; ++k) {
+            if (stamp >= begins[k] && stamp < begins[k] + span_ns) return {static_cast<int>(j), k};
           }
         }
-      }
+        return {-1, -1};
+      };
+      std::vector<std::array<double, 3>> worst_ms(joined.size(), std::array<double, 3>{});
       for (std::size_t i = 1; i < offs.size(); ++i) {
         const std::uint64_t c = offs[i].first;
         const auto& [stamp, fresh] = states[c];
-        int which = -1;
-        for (const auto& [tj, tl] : joined) {
-          if (stamp >= tj && stamp < tj + span_ns) which = 0;
-          if (stamp >= tl && stamp < tl + span_ns) which = 1;
-          if (stamp >= tj + static_cast<std::int64_t>((kEvery - kSpan) * 1e9) &&
-              stamp < tj + static_cast<std::int64_t>(kEvery * 1e9)) which = 2;
-        }
-        if (which < 0) continue;
-        Window& win = w[which];
+        const auto [j, k] = window_of(stamp);
+        if (j < 0) continue;
+        Window& win = w[k];
         ++win.states;
+        const bool follows = offs[i - 1].first + 1 == c;
+        if (follows) {
+          double& worst = worst_ms[j][k];
+          worst = std::max(worst, static_cast<double>(offs[i].second - offs[i - 1].second) * 1e-6);
+        }
         if (const auto it = commands.find(c); it != commands.end()) win.chain.record_ns(it->second - stamp);
         if (!fresh) {
           ++win.stale;
-          const std::int64_t prev = offs[i - 1].first + 1 == c ? states[offs[i - 1].first].first : -1;
+          const std::int64_t prev = follows ? states[offs[i - 1].first].first : -1;
           if (probe && test::StallProbe::in_step(probe->stalls(), prev, stamp, 1'000'000) != nullptr) {
             ++win.stale_in_stall;
+          }
+        }
+      }
+      for (const auto& per_join : worst_ms) {
+        for (int k = 0; k < 3; ++k) {
+          Window& win = w[k];
+          ++win.windows;
+          if (per_join[k] >= 1.5) {
+            win.delay_min_ms = win.delayed == 0 ? per_join[k] : std::min(win.delay_min_ms, per_join[k]);
+            win.delay_max_ms = std::max(win.delay_max_ms, per_join[k]);
+            ++win.delayed;
           }
         }
       }

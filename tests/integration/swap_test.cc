@@ -816,6 +816,14 @@ Stale stale_between(const RunRecord& r, std::uint64_t from, std::uint64_t to) {
   return st;
 }
 
+/// `h` as "p50/p99/max" in µs, or "none" if it is empty.
+std::string p50_p99_max(const runtime::DurationHistogram& h) {
+  if (h.count() == 0) return "none";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.0f/%.0f/%.0f", h.percentile_us(0.5), h.percentile_us(0.99), h.max_us());
+  return buf;
+}
+
 /// How long after each state of [from, to] the command for it was written
 /// (the chain's latency: state out → command out), µs: median, 99th
 /// percentile and largest, as "p50/p99/max".
@@ -825,10 +833,7 @@ std::string chain_latency(const RunRecord& r, std::uint64_t from, std::uint64_t 
     const auto c = r.cmd.find(it->first);
     if (c != r.cmd.end()) h.record_ns(c->second.stamp_ns() - it->second.stamp_ns());
   }
-  if (h.count() == 0) return "none";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.0f/%.0f/%.0f", h.percentile_us(0.5), h.percentile_us(0.99), h.max_us());
-  return buf;
+  return p50_p99_max(h);
 }
 
 /// How much later after its tick than the quickest nearby each state of
@@ -838,10 +843,7 @@ std::string state_lateness(const RunRecord& r, std::uint64_t from, std::uint64_t
   for (auto it = r.state.lower_bound(from); it != r.state.end() && it->first <= to; ++it) {
     h.record_ns(static_cast<std::int64_t>(published_late_us(r, it) * 1e3));
   }
-  if (h.count() == 0) return "none";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.0f/%.0f/%.0f", h.percentile_us(0.5), h.percentile_us(0.99), h.max_us());
-  return buf;
+  return p50_p99_max(h);
 }
 
 /// A count the swap run may reach when the runs without it had `alone`:

@@ -6,7 +6,6 @@
 // loop's (a swap's shadow, a retired incumbent), without allocating; normal
 // scheduling again at shutdown. Checked on a real node, by reading each
 // thread's policy and priority back from the kernel.
-#include <dirent.h>
 #include <gtest/gtest.h>
 #include <sched.h>
 #include <unistd.h>
@@ -25,75 +24,41 @@
 #include "components/launcher/process_group.h"
 #include "components/runtime/cpu_latency.h"
 #include "components/runtime/node.h"
+#include "components/runtime/thread_roles.h"
 #include "tests/support/malloc_counter.h"
 
 namespace skinwbc::runtime {
 namespace {
 
-struct Sched {
-  int policy = -1;
-  int priority = -1;
-};
-
-/// The policy and priority of every thread of this process.
-std::vector<Sched> every_thread() {
-  std::vector<Sched> out;
-  DIR* d = opendir("/proc/self/task");
-  if (d == nullptr) return out;
-  while (const dirent* e = readdir(d)) {
-    if (e->d_name[0] == '.') continue;
-    const auto tid = static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10));
-    sched_param sp{};
-    Sched s;
-    s.policy = sched_getscheduler(tid);
-    if (s.policy >= 0 && sched_getparam(tid, &sp) == 0) s.priority = sp.sched_priority;
-    out.push_back(s);
-  }
-  closedir(d);
-  return out;
-}
-
-/// "" if every thread runs `policy` at `priority`, else the first that does not.
-std::string all_at(int policy, int priority) {
-  const auto threads = every_thread();
+/// "" if every thread of this process runs `policy`, those in
+/// [dds, dds + n_dds) at `dds_priority` and the others at `priority`; else
+/// the first that does not.
+std::string threads_at(int policy, int priority, const pid_t* dds, std::size_t n_dds, int dds_priority) {
+  const std::vector<pid_t> threads = current_threads();
   if (threads.size() < 2) return "only " + std::to_string(threads.size()) + " thread(s) seen";
-  for (const Sched& s : threads) {
-    if (s.policy != policy || s.priority != priority) {
-      return "a thread runs policy " + std::to_string(s.policy) + " priority " + std::to_string(s.priority) +
-             ", expected " + std::to_string(policy) + " / " + std::to_string(priority) + " (of " +
-             std::to_string(threads.size()) + " threads)";
+  for (pid_t tid : threads) {
+    const bool is_dds = std::find(dds, dds + n_dds, tid) != dds + n_dds;
+    const int want = is_dds ? dds_priority : priority;
+    sched_param sp{};
+    const int pol = sched_getscheduler(tid);
+    const int prio = pol >= 0 && sched_getparam(tid, &sp) == 0 ? sp.sched_priority : -1;
+    if (pol != policy || prio != want) {
+      return std::string(is_dds ? "DDS background thread " : "thread ") + std::to_string(tid) + " runs policy " +
+             std::to_string(pol) + " priority " + std::to_string(prio) + ", expected " + std::to_string(policy) +
+             " / " + std::to_string(want) + " (of " + std::to_string(threads.size()) + " threads)";
     }
   }
   return "";
 }
 
-/// "" if the node's DDS background threads run `policy` at `discovery` and
-/// every other thread at `priority`, else the first that does not.
-std::string split_at(const Node& node, int policy, int priority, int discovery) {
-  const pid_t* d = node.dds_background_threads();
-  const std::size_t nd = node.dds_background_thread_count();
-  DIR* dir = opendir("/proc/self/task");
-  if (dir == nullptr) return "/proc/self/task unreadable";
-  std::string out;
-  int threads = 0;
-  while (const dirent* e = readdir(dir)) {
-    if (e->d_name[0] == '.') continue;
-    ++threads;
-    const auto tid = static_cast<pid_t>(std::strtol(e->d_name, nullptr, 10));
-    const bool is_discovery = std::find(d, d + nd, tid) != d + nd;
-    sched_param sp{};
-    const int pol = sched_getscheduler(tid);
-    sched_getparam(tid, &sp);
-    const int want = is_discovery ? discovery : priority;
-    if (out.empty() && (pol != policy || sp.sched_priority != want)) {
-      out = std::string(is_discovery ? "DDS background thread " : "thread ") + e->d_name + " runs policy " +
-            std::to_string(pol) + " priority " + std::to_string(sp.sched_priority) + ", expected " +
-            std::to_string(policy) + " / " + std::to_string(want);
-    }
-  }
-  closedir(dir);
-  if (out.empty() && threads < 2) out = "only " + std::to_string(threads) + " thread(s) seen";
-  return out;
+/// "" if every thread runs `policy` at `priority`, else the first that does not.
+std::string all_at(int policy, int priority) { return threads_at(policy, priority, nullptr, 0, priority); }
+
+/// "" if the node's DDS background threads run `policy` at `dds_priority`
+/// and every other thread at `priority`, else the first that does not.
+std::string split_at(const Node& node, int policy, int priority, int dds_priority) {
+  return threads_at(policy, priority, node.dds_background_threads(), node.dds_background_thread_count(),
+                    dds_priority);
 }
 
 class NodeSchedule : public ::testing::Test {

@@ -1,6 +1,8 @@
-// Telling a process's Fast DDS discovery receivers from its user-data
-// receivers (components/runtime/thread_roles.h): threads of this test
-// blocked in recvfrom on sockets of their own, and a real participant's.
+// Telling a process's Fast DDS discovery receiver from its user-data
+// receiver, and its flow controller from its timer thread
+// (components/runtime/thread_roles.h): threads of this test blocked in
+// recvfrom on sockets of their own or waiting on condition variables, and
+// a real participant's.
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
