@@ -10,7 +10,8 @@ time: the kernel work of a normal-priority task (ours or the machine's),
 or a kernel worker's work item. The hypervisor's own stalls do not show:
 the guest's trace has no events while its vCPU does not run.
 
-Record (as root; docs/PERFORMANCE.md, "What holds a loop off its CPU"):
+Record (as root; tests/bench/trace_run.sh does all of this; docs/PERFORMANCE.md,
+"What holds a loop off its CPU"):
 
     cd /sys/kernel/tracing
     echo 0 > tracing_on; echo > trace; echo 300000 > buffer_size_kb
