@@ -119,6 +119,9 @@ struct RunRecord {
   double wall_s = 0.0;
   // Real-time runs: the platform's stalls over the run (StallProbe).
   std::vector<test::StallProbe::Stall> stalls;
+  // ... and the probe's stalls that were the swap's own start of its
+  // replacement (own_start_stalls): not the platform's, so not in `stalls`.
+  std::vector<test::StallProbe::Stall> start_stalls;
   // ... and the runs of the kernel's memory threads (kdamond on this VM).
   std::vector<test::StallProbe::Run> kernel_runs;
   std::vector<std::string> kernel_threads;  // by StallProbe::Run::thread
@@ -145,6 +148,33 @@ std::chrono::microseconds stall_probe_period() {
                                 env + "'");
   }
   return std::chrono::microseconds(us);
+}
+
+/// Takes out of `stalls` those that the swap's start of its replacement
+/// made, and returns them. A probe wake-up is late there not because of
+/// the platform but because the replacement's exec held its CPU: on this
+/// PREEMPT_NONE kernel about 0.5 ms in which nothing else can run there
+/// (docs/PERFORMANCE.md, "What holds a loop off its CPU"). A cycle missed
+/// then is the swap's. The start is the 2 ms up to the replacement's
+/// `started` event (the supervisor emits it as soon as posix_spawn
+/// returns, which is after the child's exec), and 0.5 ms after it for the
+/// probe's own wake-up.
+std::vector<test::StallProbe::Stall> own_start_stalls(std::vector<test::StallProbe::Stall>& stalls,
+                                                      const std::vector<launcher::Event>& events,
+                                                      const std::vector<launcher::SwapOutcome>& swaps) {
+  std::vector<test::StallProbe::Stall> own;
+  if (swaps.empty()) return own;
+  const auto started = std::find_if(events.begin(), events.end(), [&](const launcher::Event& e) {
+    return e.kind == launcher::EventKind::kStarted && e.component == swaps.front().replacement;
+  });
+  if (started == events.end()) return own;
+  const std::int64_t at =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(started->steady.time_since_epoch()).count();
+  const std::int64_t from = at - 2'000'000, to = at + 500'000;
+  const auto is_own = [&](const test::StallProbe::Stall& x) { return x.end_ns >= from && x.begin_ns <= to; };
+  std::copy_if(stalls.begin(), stalls.end(), std::back_inserter(own), is_own);
+  stalls.erase(std::remove_if(stalls.begin(), stalls.end(), is_own), stalls.end());
+  return own;
 }
 
 /// Run `graph` to its end under a Supervisor; at sim cycle `swap_at` (if
@@ -253,6 +283,7 @@ RunRecord run_graph(const std::string& graph, int domain, const test::TempDir& d
   if (probe) {
     probe->stop();
     run.stalls = probe->stalls();
+    run.start_stalls = own_start_stalls(run.stalls, run.events, run.swaps);
     run.kernel_runs = probe->runs();
     for (const auto& w : probe->watched()) run.kernel_threads.push_back(w.name);
     run.stall_summary = probe->summary();
@@ -993,6 +1024,11 @@ void expect_realtime_swap(const RealtimeWindow& w, const RealtimeTake& t) {
               static_cast<unsigned long long>(sw.wbo.late_inputs()),
               static_cast<unsigned long long>(base.wbo.late_inputs()),
               static_cast<unsigned long long>(repl.wbo.late_inputs()), sw.stall_summary.c_str());
+  for (const auto& x : sw.start_stalls) {
+    std::printf("real time, %s: the replacement's start held cpu%d for %.2f ms, a stall counted as the swap's, "
+                "not the platform's\n",
+                what, x.cpu, static_cast<double>(x.end_ns - x.begin_ns) * 1e-6);
+  }
   std::printf("real time, %s: chain latency (state to command, us, p50/p99/max) from the request to K: %s "
               "(incumbent alone %s, replacement alone %s); from K to the window's end: %s (%s, %s)\n",
               what, chain_latency(sw, from, K).c_str(), chain_latency(base, from, K).c_str(),
