@@ -922,7 +922,8 @@ struct RealtimeWindow {
 ///    delayed (its command then had that much less than its period), or
 ///    where a kernel memory thread ran (kdamond: it slows the other CPU
 ///    2-3x on this VM, docs/SWAP.md), is the machine's, and is not
-///    counted. The others are held
+///    counted; a stall of the replacement's own start is not the
+///    machine's (own_start_stalls). The others are held
 ///    to the same window of the runs without the swap plus its spread (a
 ///    Poisson bound, 4 standard deviations, +2): this 2-core VM also misses
 ///    the odd cycle with no swap and no stall (docs/SWAP.md);
