@@ -55,7 +55,7 @@ trap restore EXIT
 
 echo 0 > "$tracing/tracing_on"
 echo > "$tracing/trace"
-echo 300000 > "$tracing/buffer_size_kb"  # per CPU: about a minute of a real-time graph
+echo 300000 > "$tracing/buffer_size_kb"  # KiB per CPU: a 22 s humanoid swap_test pass lost no event in it
 echo > "$tracing/set_event"
 for e in sched:sched_switch sched:sched_wakeup sched:sched_process_exec \
          workqueue:workqueue_execute_start workqueue:workqueue_execute_end; do

@@ -10,20 +10,14 @@ time: the kernel work of a normal-priority task (ours or the machine's),
 or a kernel worker's work item. The hypervisor's own stalls do not show:
 the guest's trace has no events while its vCPU does not run.
 
-Record (as root; tests/bench/trace_run.sh does all of this; docs/PERFORMANCE.md,
-"What holds a loop off its CPU"):
+Record the trace with tests/bench/trace_run.sh, which enables the events
+this reads (sched_switch, sched_wakeup, sched_process_exec and the
+workqueue's execute_start/end), runs a command, and calls this on the
+result; or read a trace kept with its --keep:
 
-    cd /sys/kernel/tracing
-    echo 0 > tracing_on; echo > trace; echo 300000 > buffer_size_kb
-    echo sched:sched_switch sched:sched_wakeup sched:sched_process_exec \
-         workqueue:workqueue_execute_start workqueue:workqueue_execute_end > set_event
-    echo 1 > tracing_on; <the run>; echo 0 > tracing_on
-    cat trace > /tmp/run.trace
-    echo > set_event; echo 1410 > buffer_size_kb
+    tests/bench/trace_waits.py TRACE [--over-us 300]
 
-then
-
-    tests/bench/trace_waits.py /tmp/run.trace [--over-us 300]
+docs/PERFORMANCE.md, "What holds a loop off its CPU", has what it found.
 """
 
 import argparse

@@ -168,12 +168,15 @@ std::vector<test::StallProbe::Stall> own_start_stalls(std::vector<test::StallPro
     return e.kind == launcher::EventKind::kStarted && e.component == swaps.front().replacement;
   });
   if (started == events.end()) return own;
+  // Event::steady is std::chrono::steady_clock, CLOCK_MONOTONIC on Linux:
+  // the probe's clock (runtime::monotonic_ns).
   const std::int64_t at =
       std::chrono::duration_cast<std::chrono::nanoseconds>(started->steady.time_since_epoch()).count();
   const std::int64_t from = at - 2'000'000, to = at + 500'000;
-  const auto is_own = [&](const test::StallProbe::Stall& x) { return x.end_ns >= from && x.begin_ns <= to; };
-  std::copy_if(stalls.begin(), stalls.end(), std::back_inserter(own), is_own);
-  stalls.erase(std::remove_if(stalls.begin(), stalls.end(), is_own), stalls.end());
+  std::vector<test::StallProbe::Stall> platform;
+  std::partition_copy(stalls.begin(), stalls.end(), std::back_inserter(own), std::back_inserter(platform),
+                      [&](const test::StallProbe::Stall& x) { return x.end_ns >= from && x.begin_ns <= to; });
+  stalls = std::move(platform);
   return own;
 }
 
